@@ -1,0 +1,3 @@
+"""The studkit version, kept in one place (pyproject reads the same number)."""
+
+__version__ = "0.1.0"

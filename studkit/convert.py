@@ -1,0 +1,318 @@
+"""Recordings in, one dataset version out: discover, convert each recording, split, write.
+
+Each recording converts independently (`studkit.recording.convert_recording`), in parallel
+processes with `jobs > 1`. The dataset is staged beside the target and renamed into place, so it
+appears whole or not at all.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import uuid
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from studkit._version import __version__
+from studkit.card import render_card
+from studkit.constants import SPLITS, studkit_home
+from studkit.errors import (
+    DatasetWriteError,
+    OutputExistsError,
+    RecordingError,
+    StudkitError,
+    UsageError,
+)
+from studkit.format.checksums import write_checksums
+from studkit.format.layout import Layout
+from studkit.format.metadata import created_timestamp, dump_json, format_block
+from studkit.format.schema import field_descriptions
+from studkit.format.shards import DEFAULT_MAX_SHARD_ROWS, Piece, write_split
+from studkit.profiles import Profile
+from studkit.recording import RecordingResult, SampleOptions, convert_recording
+from studkit.sources.base import Reason
+from studkit.sources.discover import RecordingInput, discover
+from studkit.splits import DROPPED, SplitMethod, SplitSettings, assign_splits
+from studkit.stats import covered, split_statistics
+
+SEMVER_CHARS = set("0123456789.-+abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ")
+
+
+@dataclass(frozen=True)
+class ConvertOptions:
+    """Everything `studkit convert` takes besides its inputs and output."""
+
+    profile: Profile
+    name: str = "stud"
+    version: str = "1.0.0"
+    samples: SampleOptions = field(default_factory=SampleOptions)
+    split: SplitSettings = field(default_factory=SplitSettings)
+    max_shard_rows: int = DEFAULT_MAX_SHARD_ROWS
+    jobs: int = 1
+    overwrite: bool = False
+    skip_bad: bool = False
+    release_notes: str = ""
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        if self.samples.length < 1 or self.samples.stride < 1:
+            msg = "--instance-length and --stride must be at least 1"
+            raise UsageError(msg)
+        if self.max_shard_rows < 1:
+            msg = "--max-shard-rows must be at least 1"
+            raise UsageError(msg)
+        if self.samples.tolerance <= 0:
+            msg = "--tolerance must be positive"
+            raise UsageError(msg)
+        if self.jobs < 1:
+            msg = "--jobs must be at least 1"
+            raise UsageError(msg)
+
+
+@dataclass(frozen=True)
+class Skipped:
+    file: str
+    reason: str
+
+
+@dataclass(frozen=True)
+class ConvertResult:
+    path: Path
+    meta: dict[str, Any]
+    skipped: list[Skipped]
+
+
+def default_output(name: str, version: str) -> Path:
+    return studkit_home() / "datasets" / name / version
+
+
+def _too_short(result: RecordingResult, length: int) -> RecordingError:
+    segs = result.segments
+    longest = int(np.bincount(segs).max()) if segs.size else 0
+    s = result.sync
+    msg = (
+        f"too short for a single instance of {length} samples: {s.scans_read} scans read, "
+        f"{s.accepted} accepted, longest segment {longest} samples"
+    )
+    return RecordingError(result.info.file, msg)
+
+
+def _run_one(
+    args: tuple[RecordingInput, Profile, SampleOptions, bool],
+) -> RecordingResult | RecordingError:
+    rec, profile, options, progress = args
+    try:
+        return convert_recording(rec, profile, options, progress=progress)
+    except RecordingError as err:
+        return err
+
+
+def convert_all(
+    recordings: Sequence[RecordingInput], options: ConvertOptions
+) -> tuple[list[RecordingResult], list[Skipped]]:
+    """Convert every recording (in parallel with jobs > 1); bad ones raise, or skip with skip_bad."""
+    args = [(r, options.profile, options.samples, options.progress) for r in recordings]
+    outcomes: list[RecordingResult | RecordingError]
+    if options.jobs > 1 and len(args) > 1:
+        with ProcessPoolExecutor(max_workers=min(options.jobs, len(args))) as pool:
+            outcomes = list(pool.map(_run_one, args))
+    else:
+        outcomes = [_run_one(a) for a in args]
+    results: list[RecordingResult] = []
+    skipped: list[Skipped] = []
+    for outcome in outcomes:
+        if isinstance(outcome, RecordingResult) and len(outcome.instances) == 0:
+            outcome = _too_short(outcome, options.samples.length)
+        if isinstance(outcome, RecordingError):
+            if not options.skip_bad:
+                raise outcome
+            skipped.append(Skipped(outcome.path, outcome.reason))
+        else:
+            results.append(outcome)
+    if not results:
+        msg = "no recording could be converted: " + "; ".join(
+            f"{s.file}: {s.reason}" for s in skipped
+        )
+        raise RecordingError("convert", msg)
+    return results, skipped
+
+
+def _counts(
+    results: Sequence[RecordingResult], labels: Sequence[np.ndarray[Any, Any]]
+) -> dict[str, Any]:
+    rejected = {r.value: 0 for r in Reason}
+    for res in results:
+        for k, v in res.sync.rejected.items():
+            rejected[k] = rejected.get(k, 0) + v
+    all_labels = np.concatenate(labels) if labels else np.zeros(0, np.int8)
+    return {
+        "scans_read": sum(r.sync.scans_read for r in results),
+        "accepted": sum(r.sync.accepted for r in results),
+        "rejected": dict(sorted(rejected.items())),
+        "clamped": {
+            "low": sum(r.sync.clamped_low for r in results),
+            "high": sum(r.sync.clamped_high for r in results),
+        },
+        "instances": int((all_labels != DROPPED).sum()),
+        "instances_per_split": {s: int((all_labels == i).sum()) for i, s in enumerate(SPLITS)},
+        "dropped_for_leakage": int((all_labels == DROPPED).sum()),
+    }
+
+
+def _train_statistics(
+    results: Sequence[RecordingResult], labels: Sequence[np.ndarray[Any, Any]], length: int
+) -> dict[str, Any]:
+    parts = []
+    for res, lab in zip(results, labels, strict=True):
+        s = res.sync.samples
+        mask = covered(res.instances.end[lab == 0], length, len(s))
+        parts.append((s.ranges, {"linear": s.linear, "angular": s.angular}, mask))
+    return split_statistics(parts)
+
+
+def build_metadata(
+    options: ConvertOptions,
+    results: Sequence[RecordingResult],
+    labels: Sequence[np.ndarray[Any, Any]],
+    splits: dict[str, list[dict[str, Any]]],
+) -> dict[str, Any]:
+    """dataset.json for the converted results and written shards."""
+    p, so, sp = options.profile, options.samples, options.split
+    meta: dict[str, Any] = {
+        "format": format_block(),
+        "name": options.name,
+        "version": options.version,
+        "created": created_timestamp(),
+        "studkit_version": __version__,
+        "domain": sorted({r.sync.samples.domain for r in results}),
+        "profile": p.to_dict(),
+        "instance": {"length": so.length, "stride": so.stride},
+        "fields": field_descriptions(
+            length=so.length,
+            n_sensors=p.n_sensors,
+            linear_unit=p.units.get("linear", "m/s"),
+            angular_unit=p.units.get("angular", "rad/s"),
+        ),
+        "labels": {"kind": p.label_kind, **({"classes": list(p.classes)} if p.classes else {})},
+        "sync": {
+            "method": so.sync.value,
+            "tolerance_s": so.tolerance,
+            "time_source": so.time_source.value,
+            "max_gap_s": so.gap_for(p),
+        },
+        "split": {
+            "method": sp.method.value,
+            "seed": sp.seed,
+            "ratios": dict(zip(SPLITS, sp.ratios, strict=True)),
+            **({"block_size": sp.block_size} if sp.method is SplitMethod.BLOCK else {}),
+            "leaks_between_splits": sp.method is SplitMethod.RANDOM,
+        },
+        "splits": {
+            s: {"rows": sum(sh["rows"] for sh in splits[s]), "shards": splits[s]} for s in SPLITS
+        },
+        "sources": [r.info.to_dict() for r in results],
+        "counts": _counts(results, labels),
+        "statistics": _train_statistics(results, labels, so.length),
+    }
+    if options.release_notes:
+        meta["release_notes"] = options.release_notes
+    return meta
+
+
+def write_dataset(
+    root: Path,
+    options: ConvertOptions,
+    results: Sequence[RecordingResult],
+    skipped: Sequence[Skipped],
+) -> dict[str, Any]:
+    """Split and write every file of a dataset under `root` (an empty staging folder)."""
+    labels = assign_splits([r.instances for r in results], options.split)
+    splits: dict[str, list[dict[str, Any]]] = {}
+    for code, split in enumerate(SPLITS):
+        pieces = [
+            Piece(res, np.flatnonzero(lab == code).astype(np.int64))
+            for res, lab in zip(results, labels, strict=True)
+        ]
+        pieces = [pc for pc in pieces if pc.positions.size]
+        shards = write_split(
+            root,
+            split,
+            pieces,
+            length=options.samples.length,
+            n_sensors=options.profile.n_sensors,
+            max_rows=options.max_shard_rows,
+        )
+        splits[split] = [s.to_dict() for s in shards]
+    meta = build_metadata(options, results, labels, splits)
+    layout = Layout(root)
+    report = {
+        "studkit_version": __version__,
+        "sources": [r.report(options.samples.tolerance) for r in results]
+        + [{"file": s.file, "status": "skipped", "reason": s.reason} for s in skipped],
+        "counts": meta["counts"],
+    }
+    dump_json(meta, layout.dataset_json)
+    dump_json(report, layout.report)
+    layout.card.write_text(render_card(meta), "utf-8")
+    write_checksums(root)
+    return meta
+
+
+def publish_dir(stage: Path, target: Path, *, overwrite: bool) -> None:
+    """Rename a finished staging folder onto the target, replacing it only with overwrite."""
+    if target.exists():
+        if not overwrite:
+            msg = f"{target}: dataset exists; pass --overwrite to replace it or choose another --version"
+            raise OutputExistsError(msg)
+        trash = target.parent / f".{target.name}.old-{uuid.uuid4().hex[:8]}"
+        target.rename(trash)
+        stage.rename(target)
+        shutil.rmtree(trash, ignore_errors=True)
+    else:
+        stage.rename(target)
+
+
+def staged(target: Path, fill: Callable[[Path], Any]) -> Any:
+    """Run `fill(stage)` in a fresh folder beside `target`; removed again if anything fails."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    stage = target.parent / f".{target.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    stage.mkdir()
+    try:
+        return fill(stage)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+
+
+def convert(inputs: Sequence[Path], output: Path | None, options: ConvertOptions) -> ConvertResult:
+    """Convert recordings into a dataset at `output` (default `$STUDKIT_HOME/datasets/NAME/VERSION`)."""
+    if not set(options.version) <= SEMVER_CHARS or options.version.count(".") < 2:
+        msg = f"--version {options.version!r} is not a semantic version like 1.0.0"
+        raise UsageError(msg)
+    target = (output or default_output(options.name, options.version)).expanduser()
+    if target.exists() and not options.overwrite:
+        msg = (
+            f"{target}: dataset exists; pass --overwrite to replace it or choose another --version"
+        )
+        raise OutputExistsError(msg)
+    recordings = discover(list(inputs))
+    results, skipped = convert_all(recordings, options)
+
+    def fill(stage: Path) -> dict[str, Any]:
+        meta = write_dataset(stage, options, results, skipped)
+        publish_dir(stage, target, overwrite=options.overwrite)
+        return meta
+
+    try:
+        meta = staged(target, fill)
+    except OSError as err:
+        if isinstance(err, StudkitError):
+            raise
+        msg = f"{target}: cannot write the dataset ({err.strerror or err})"
+        raise DatasetWriteError(msg) from err
+    return ConvertResult(target, meta, list(skipped))

@@ -1,0 +1,59 @@
+"""One root error and one per stage. The CLI turns each into one line and an exit code.
+
+Each error also subclasses the builtin it resembles, so callers may catch either.
+"""
+
+from __future__ import annotations
+
+
+class StudkitError(Exception):
+    """Root of every error studkit raises on purpose."""
+
+    exit_code = 1
+
+
+class ProfileError(StudkitError, ValueError):
+    """A robot profile is missing, malformed or invalid against its schema."""
+
+    exit_code = 2
+
+
+class RecordingError(StudkitError, ValueError):
+    """A recording cannot be used: not a bag, truncated, missing a topic, time going backwards."""
+
+    exit_code = 2
+
+    def __init__(self, path: str, message: str) -> None:
+        super().__init__(f"{path}: {message}")
+        self.path = path
+        self.reason = message
+
+
+class DatasetFormatError(StudkitError, ValueError):
+    """A dataset on disk does not follow the format (unknown version, bad metadata, missing file)."""
+
+    exit_code = 2
+
+
+class DatasetNotFoundError(StudkitError, FileNotFoundError):
+    """No dataset under the given folder or name."""
+
+    exit_code = 2
+
+
+class DatasetWriteError(StudkitError, OSError):
+    """The dataset could not be written (permissions, disk full)."""
+
+    exit_code = 1
+
+
+class OutputExistsError(StudkitError, FileExistsError):
+    """The target dataset version exists and `--overwrite` was not given."""
+
+    exit_code = 2
+
+
+class UsageError(StudkitError, ValueError):
+    """Options that contradict each other or are out of range."""
+
+    exit_code = 2
