@@ -292,3 +292,51 @@ def read_rosbag(
         commands_rejected=int((~good_cmd).sum()),
         header_fallbacks=fallbacks,
     )
+
+
+@dataclass(frozen=True)
+class TopicSummary:
+    topic: str
+    msgtype: str
+    count: int
+
+
+@dataclass(frozen=True)
+class BagSummary:
+    """What `studkit inspect` shows of one bag."""
+
+    path: str
+    kind: str
+    topics: list[TopicSummary]
+    start: float
+    end: float
+
+    @property
+    def duration(self) -> float:
+        return max(0.0, self.end - self.start)
+
+    def fits(self, profile: Profile) -> bool:
+        """True when the bag has the profile's sonar and command topics with readable types."""
+        types = {t.topic: normalise_msgtype(t.msgtype) for t in self.topics}
+        return types.get(profile.sonar_topic) in SONAR_TYPES and types.get(profile.cmd_topic) in CMD_TYPES
+
+
+def inspect_bag(path: Path, *, display: str | None = None) -> BagSummary:
+    """Topics, types, message counts and time span of a bag, without decoding messages."""
+    spath = display or str(path)
+    if not path.exists():
+        raise RecordingError(spath, "no such file or folder")
+    try:
+        with AnyReader([path], default_typestore=default_typestore(path)) as reader:
+            topics = [
+                TopicSummary(c.topic, normalise_msgtype(c.msgtype), c.msgcount)
+                for c in sorted(reader.connections, key=lambda c: c.topic)
+            ]
+            start, end = reader.start_time, reader.end_time
+    except _READ_ERRORS as err:
+        detail = str(err).strip() or type(err).__name__
+        msg = f"cannot read as a ROS bag ({detail}); check the file is a complete, indexed bag"
+        raise RecordingError(spath, msg) from err
+    empty = not any(t.count for t in topics)
+    return BagSummary(spath, bag_kind(path), topics, 0.0 if empty else start * 1e-9,
+                      0.0 if empty else end * 1e-9)

@@ -1,0 +1,83 @@
+"""`studkit validate DIR|BAG...`: prove a dataset is what it claims, or report a recording's sync."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import click
+
+from studkit.cli.options import profile_options, resolve_profile
+from studkit.errors import UsageError
+from studkit.format.layout import DATASET_JSON
+from studkit.recording import SampleOptions, convert_recording
+from studkit.samples import SyncMethod
+from studkit.sources.base import TimeSource
+from studkit.sources.discover import discover
+
+
+def _validate_dir(root: Path, as_json: bool) -> int:
+    from studkit.validate import validate_dataset
+
+    report = validate_dataset(root)
+    if as_json:
+        click.echo(json.dumps(report.to_dict(), indent=2))
+    else:
+        for f in report.findings:
+            click.echo(f"{f.severity.value}: [{f.check}] {f.file}: {f.message}")
+        status = "valid" if report.ok else "INVALID"
+        click.echo(f"{root}: {status} ({report.summary_line()})")
+    return 0 if report.ok else 1
+
+
+def _validate_recordings(
+    inputs: list[Path], options: SampleOptions, profile_args: tuple[str, str | None, str | None],
+    as_json: bool,
+) -> int:
+    profile = resolve_profile(*profile_args)
+    entries: list[dict[str, Any]] = []
+    for rec in discover(inputs):
+        result = convert_recording(rec, profile, options)
+        entries.append(result.report(options.tolerance))
+    code = 0 if all(e["instances"] > 0 for e in entries) else 1
+    if as_json:
+        click.echo(json.dumps(entries, indent=2))
+        return code
+    for e in entries:
+        b = e["sync_bias"]
+        rej = ", ".join(f"{k} {v}" for k, v in e["rejected"].items() if v) or "none"
+        click.echo(f"{e['file']}: scans {e['scans_read']}, accepted {e['accepted']}, rejected: {rej}")
+        if b["count"]:
+            click.echo(
+                f"  sync bias (s): min {b['min']:+.4f}  median {b['median']:+.4f}  "
+                f"p95 |bias| {b['p95_abs']:.4f}  max {b['max']:+.4f}"
+            )
+        click.echo(f"  segments {e['segments']}, instances {e['instances']}")
+    return code
+
+
+@click.command("validate")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
+@profile_options
+@click.option("--time-source", type=click.Choice([t.value for t in TimeSource]), default="header")
+@click.option("--sync", type=click.Choice([s.value for s in SyncMethod]), default="nearest")
+@click.option("--tolerance", type=float, default=0.1)
+@click.pass_context
+def command(
+    ctx: click.Context, inputs: tuple[Path, ...], as_json: bool, profile_name: str,
+    sonar_topic: str | None, cmd_topic: str | None, time_source: str, sync: str, tolerance: float,
+) -> None:
+    """Check a dataset folder (exit 1 on any violation), or report recordings' sync bias."""
+    datasets = [p for p in inputs if (p / DATASET_JSON).is_file()]
+    if datasets and len(datasets) != len(inputs):
+        msg = "give either dataset folders or recordings, not both"
+        raise UsageError(msg)
+    if datasets:
+        codes = [_validate_dir(p, as_json) for p in datasets]
+        ctx.exit(max(codes))
+    options = SampleOptions(
+        time_source=TimeSource(time_source), sync=SyncMethod(sync), tolerance=tolerance
+    )
+    ctx.exit(_validate_recordings(list(inputs), options, (profile_name, sonar_topic, cmd_topic), as_json))
