@@ -1,4 +1,4 @@
-"""studkit: mobile-robot ultrasonic recordings in, a versioned Spatio-Temporal Ultrasonic Dataset out.
+"""studkit: robot ultrasonic recordings in, a versioned Spatio-Temporal Ultrasonic Dataset out.
 
 The data flows recordings -> samples -> instances -> shards -> views:
 `studkit convert` (:func:`convert`), `studkit validate` (:func:`validate_dataset`) and

@@ -54,23 +54,28 @@ def render_card(meta: dict[str, Any]) -> str:
     rejected = ", ".join(f"{k}: {v}" for k, v in counts["rejected"].items()) or "none"
     warning = (
         "\n> **Warning:** this dataset was split with `random`, the paper's protocol. Overlapping "
-        "windows share raw samples between train, validation and test, so test scores are optimistic.\n"
+        "windows share raw samples between train, validation and test, so test scores are "
+        "optimistic.\n"
         if leak
         else ""
     )
     return (
         front + f"\n# {meta['name']} {meta['version']}\n\n"
         f"Dynamic Spatio-Temporal (DST) instances of {meta['instance']['length']} consecutive "
-        f"ultrasonic samples from a `{profile['name']}` robot ({len(profile['sensors'])} sensors at "
+        f"ultrasonic samples from a `{profile['name']}` robot "
+        f"({len(profile['sensors'])} sensors at "
         f"{profile['rate_hz']} Hz), each paired with the driver's command, written by studkit "
         f"{meta['studkit_version']} in format {meta['format']['version']}.\n\n"
         f"| split | instances |\n|---|---|\n{rows}\n\n"
         f"Split method: `{meta['split']['method']}` (seed {meta['split']['seed']}).{warning}\n"
-        f"Scans read: {counts['scans_read']}, accepted: {counts['accepted']}, rejected: {rejected}.\n\n"
-        '## Load\n\n```python\nimport studkit\nds = studkit.load("PATH", view="3d", split="train")\n'
+        f"Scans read: {counts['scans_read']}, accepted: {counts['accepted']}, "
+        f"rejected: {rejected}.\n\n"
+        "## Load\n\n```python\nimport studkit\n"
+        'ds = studkit.load("PATH", view="3d", split="train")\n'
         "x, y = ds[0]\n```\n\n"
         "## Citation\n\n```bibtex\n@inproceedings{stud2020,\n  title = {Spatio-Temporal Ultrasonic "
         "Dataset: Learning Driving from Spatial and Temporal Ultrasonic Cues},\n"
-        "  booktitle = {IEEE/RSJ International Conference on Intelligent Robots and Systems (IROS)},\n"
+        "  booktitle = {IEEE/RSJ International Conference on Intelligent Robots and Systems "
+        "(IROS)},\n"
         "  year = {2020}\n}\n```\n"
     )

@@ -115,7 +115,7 @@ def _run_one(
 def convert_all(
     recordings: Sequence[RecordingInput], options: ConvertOptions
 ) -> tuple[list[RecordingResult], list[Skipped]]:
-    """Convert every recording (in parallel with jobs > 1); bad ones raise, or skip with skip_bad."""
+    """Convert every recording (in parallel with jobs > 1); bad ones raise, or skip (skip_bad)."""
     args = [(r, options.profile, options.samples, options.progress) for r in recordings]
     outcomes: list[RecordingResult | RecordingError]
     if options.jobs > 1 and len(args) > 1:
@@ -127,13 +127,15 @@ def convert_all(
     skipped: list[Skipped] = []
     for outcome in outcomes:
         if isinstance(outcome, RecordingResult) and len(outcome.instances) == 0:
-            outcome = _too_short(outcome, options.samples.length)
-        if isinstance(outcome, RecordingError):
-            if not options.skip_bad:
-                raise outcome
-            skipped.append(Skipped(outcome.path, outcome.reason))
+            failure: RecordingResult | RecordingError = _too_short(outcome, options.samples.length)
         else:
-            results.append(outcome)
+            failure = outcome
+        if isinstance(failure, RecordingError):
+            if not options.skip_bad:
+                raise failure
+            skipped.append(Skipped(failure.path, failure.reason))
+        else:
+            results.append(failure)
     if not results:
         msg = "no recording could be converted: " + "; ".join(
             f"{s.file}: {s.reason}" for s in skipped
@@ -263,12 +265,17 @@ def write_dataset(
     return meta
 
 
+def _exists(target: Path) -> OutputExistsError:
+    return OutputExistsError(
+        f"{target}: dataset exists; pass --overwrite to replace it or choose another --version"
+    )
+
+
 def publish_dir(stage: Path, target: Path, *, overwrite: bool) -> None:
     """Rename a finished staging folder onto the target, replacing it only with overwrite."""
     if target.exists():
         if not overwrite:
-            msg = f"{target}: dataset exists; pass --overwrite to replace it or choose another --version"
-            raise OutputExistsError(msg)
+            raise _exists(target)
         trash = target.parent / f".{target.name}.old-{uuid.uuid4().hex[:8]}"
         target.rename(trash)
         stage.rename(target)
@@ -290,7 +297,7 @@ def staged(target: Path, fill: Callable[[Path], Any]) -> Any:
 
 
 def convert(inputs: Sequence[Path], output: Path | None, options: ConvertOptions) -> ConvertResult:
-    """Convert recordings into a dataset at `output` (default `$STUDKIT_HOME/datasets/NAME/VERSION`)."""
+    """Convert recordings into a dataset at `output` (default: the named dataset home)."""
     if not set(options.version) <= SEMVER_CHARS or options.version.count(".") < 2:
         msg = f"--version {options.version!r} is not a semantic version like 1.0.0"
         raise UsageError(msg)

@@ -63,9 +63,9 @@ def demo_recording(path: Path, profile: Profile, *, seconds: float = 300.0, seed
     scans = []
     cmds = []
     for k in range(n):
-        stamp = T0_NS + int(round(t[k] * 1e9)) + int(rng.integers(0, 5_000_000))
+        stamp = T0_NS + round(t[k] * 1e9) + int(rng.integers(0, 5_000_000))
         scans.append(ScanMsg(stamp + 2_000_000, stamp, list(zip(px[k], py[k], strict=True))))
-        cmd_t = T0_NS + int(round(t[k] * 1e9)) - int(rng.integers(0, 40_000_000))
+        cmd_t = T0_NS + round(t[k] * 1e9) - int(rng.integers(0, 40_000_000))
         cmds.append(CmdMsg(cmd_t, 0.4, float(angular[k])))
     return write_bag(path, BagFormat.ROS1, scans, cmds)
 
@@ -84,16 +84,20 @@ def main(out: Path = Path("demo-output")) -> int:
         ConvertOptions(profile=profile, name="stud-demo", split=SplitSettings(block_size=200)),
     )
     c = result.meta["counts"]
-    print(f"2. converted  {result.path}: {c['instances']} instances {c['instances_per_split']}, "
-          f"{c['dropped_for_leakage']} dropped at split borders")
+    print(
+        f"2. converted  {result.path}: {c['instances']} instances {c['instances_per_split']}, "
+        f"{c['dropped_for_leakage']} dropped at split borders"
+    )
     report = validate_dataset(result.path)
     print(f"3. validated  {'OK' if report.ok else 'INVALID'} ({report.summary_line()})")
     for f in report.findings:
         print(f"     {f.severity.value}: [{f.check}] {f.message}")
     ds = load(result.path, view="3d", split="train")
     x, y = next(iter(ds.batches(batch_size=256)))
-    print(f"4. loaded     3-D view: {len(ds)} train instances, batch x {x.shape} {x.dtype}, "
-          f"y {y.shape}; x range [{x.min():.2f}, {x.max():.2f}] m")
+    print(
+        f"4. loaded     3-D view: {len(ds)} train instances, batch x {x.shape} {x.dtype}, "
+        f"y {y.shape}; x range [{x.min():.2f}, {x.max():.2f}] m"
+    )
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0 if report.ok else 1
 

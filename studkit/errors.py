@@ -19,7 +19,7 @@ class ProfileError(StudkitError, ValueError):
 
 
 class RecordingError(StudkitError, ValueError):
-    """A recording cannot be used: not a bag, truncated, missing a topic, time going backwards."""
+    """A recording cannot be used: not a bag, truncated, a topic missing, time going backwards."""
 
     exit_code = 2
 
@@ -30,7 +30,7 @@ class RecordingError(StudkitError, ValueError):
 
 
 class DatasetFormatError(StudkitError, ValueError):
-    """A dataset on disk does not follow the format (unknown version, bad metadata, missing file)."""
+    """A dataset on disk breaks the format (unknown version, bad metadata, missing file)."""
 
     exit_code = 2
 

@@ -79,7 +79,7 @@ class RecordingResult:
 
 
 def bias_summary(bias: np.ndarray[Any, np.dtype[np.float32]], tolerance: float) -> dict[str, Any]:
-    """min, median, p95 of |bias|, max, and a histogram over [-tolerance, tolerance] of sync bias."""
+    """min, median, p95 of |bias|, max, and a histogram of sync bias over +-tolerance."""
     edges = np.linspace(-tolerance, tolerance, HISTOGRAM_BINS + 1)
     if bias.size == 0:
         return {

@@ -42,7 +42,10 @@ class SplitSettings:
 
     def __post_init__(self) -> None:
         if len(self.ratios) != 3 or any(r < 0 for r in self.ratios) or sum(self.ratios) <= 0:
-            msg = f"--ratios needs three non-negative numbers (train, validation, test), got {self.ratios}"
+            msg = (
+                "--ratios needs three non-negative numbers (train, validation, test), "
+                f"got {self.ratios}"
+            )
             raise UsageError(msg)
         if abs(sum(self.ratios) - 1.0) > 1e-6:
             msg = f"--ratios must sum to 1, got {self.ratios} (sum {sum(self.ratios):g})"
@@ -69,7 +72,7 @@ def _cut(n: int, ratios: Sequence[float]) -> I8:
 
 
 def _purge(inst: Instances, labels: I8) -> I8:
-    """Drop instances whose window shares a sample with an already kept instance of another split."""
+    """Drop instances whose window shares a sample with a kept instance of another split."""
     out = labels.copy()
     last_end = dict.fromkeys(range(len(SPLITS)), -1)
     starts = inst.end - (inst.length - 1)

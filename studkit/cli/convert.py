@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from studkit.cli.options import profile_options, resolve_profile
 from studkit.convert import ConvertOptions, convert
 from studkit.errors import UsageError
 from studkit.format.shards import DEFAULT_MAX_SHARD_ROWS
@@ -15,7 +16,6 @@ from studkit.recording import SampleOptions
 from studkit.samples import SyncMethod
 from studkit.sources.base import TimeSource
 from studkit.splits import DEFAULT_BLOCK, SplitMethod, SplitSettings
-from studkit.cli.options import profile_options, resolve_profile
 
 
 def _ratios(text: str) -> tuple[float, float, float]:
@@ -32,37 +32,94 @@ def _ratios(text: str) -> tuple[float, float, float]:
 
 @click.command("convert")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
-              help="Dataset folder (default: $STUDKIT_HOME/datasets/NAME/VERSION).")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Dataset folder (default: $STUDKIT_HOME/datasets/NAME/VERSION).",
+)
 @click.option("--name", default="stud", show_default=True, help="Dataset name.")
-@click.option("--version", "version", default="1.0.0", show_default=True, help="Data version (semver).")
+@click.option(
+    "--version", "version", default="1.0.0", show_default=True, help="Data version (semver)."
+)
 @profile_options
-@click.option("--time-source", type=click.Choice([t.value for t in TimeSource]), default="header",
-              show_default=True, help="header.stamp when non-zero, else log time; or always log time.")
-@click.option("--sync", type=click.Choice([s.value for s in SyncMethod]), default="nearest",
-              show_default=True, help="Nearest command in time, or latest command at or before.")
-@click.option("--tolerance", type=float, default=0.1, show_default=True,
-              help="Largest |t_scan - t_cmd| accepted, seconds.")
-@click.option("--max-gap", type=float, default=None,
-              help="Largest step inside a segment, seconds (default 1.5 / rate).")
+@click.option(
+    "--time-source",
+    type=click.Choice([t.value for t in TimeSource]),
+    default="header",
+    show_default=True,
+    help="header.stamp when non-zero, else log time; or always log time.",
+)
+@click.option(
+    "--sync",
+    type=click.Choice([s.value for s in SyncMethod]),
+    default="nearest",
+    show_default=True,
+    help="Nearest command in time, or latest command at or before.",
+)
+@click.option(
+    "--tolerance",
+    type=float,
+    default=0.1,
+    show_default=True,
+    help="Largest |t_scan - t_cmd| accepted, seconds.",
+)
+@click.option(
+    "--max-gap",
+    type=float,
+    default=None,
+    help="Largest step inside a segment, seconds (default 1.5 / rate).",
+)
 @click.option("--instance-length", type=int, default=DEFAULT_LENGTH, show_default=True)
 @click.option("--stride", type=int, default=1, show_default=True)
-@click.option("--split", "split_method", type=click.Choice([m.value for m in SplitMethod]),
-              default="block", show_default=True)
+@click.option(
+    "--split",
+    "split_method",
+    type=click.Choice([m.value for m in SplitMethod]),
+    default="block",
+    show_default=True,
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--ratios", default="0.8,0.1,0.1", show_default=True, help="train,validation,test")
-@click.option("--block-size", type=int, default=DEFAULT_BLOCK, show_default=True,
-              help="Instances per block for --split block.")
+@click.option(
+    "--block-size",
+    type=int,
+    default=DEFAULT_BLOCK,
+    show_default=True,
+    help="Instances per block for --split block.",
+)
 @click.option("--max-shard-rows", type=int, default=DEFAULT_MAX_SHARD_ROWS, show_default=True)
-@click.option("--jobs", type=int, default=1, show_default=True, help="Recordings converted in parallel.")
+@click.option(
+    "--jobs", type=int, default=1, show_default=True, help="Recordings converted in parallel."
+)
 @click.option("--overwrite", is_flag=True, help="Replace an existing dataset version.")
-@click.option("--skip-bad", is_flag=True, help="List bad recordings in the report and convert the rest.")
+@click.option(
+    "--skip-bad", is_flag=True, help="List bad recordings in the report and convert the rest."
+)
 @click.option("--release-notes", default="", help="What changed in this version.")
 def command(
-    inputs: tuple[Path, ...], output: Path | None, name: str, version: str, profile_name: str,
-    sonar_topic: str | None, cmd_topic: str | None, time_source: str, sync: str, tolerance: float,
-    max_gap: float | None, instance_length: int, stride: int, split_method: str, seed: int,
-    ratios: str, block_size: int, max_shard_rows: int, jobs: int, overwrite: bool, skip_bad: bool,
+    inputs: tuple[Path, ...],
+    output: Path | None,
+    name: str,
+    version: str,
+    profile_name: str,
+    sonar_topic: str | None,
+    cmd_topic: str | None,
+    time_source: str,
+    sync: str,
+    tolerance: float,
+    max_gap: float | None,
+    instance_length: int,
+    stride: int,
+    split_method: str,
+    seed: int,
+    ratios: str,
+    block_size: int,
+    max_shard_rows: int,
+    jobs: int,
+    overwrite: bool,
+    skip_bad: bool,
     release_notes: str,
 ) -> None:
     """Convert ROS bags (files or folders, searched recursively) into a dataset."""
@@ -71,11 +128,18 @@ def command(
         name=name,
         version=version,
         samples=SampleOptions(
-            time_source=TimeSource(time_source), sync=SyncMethod(sync), tolerance=tolerance,
-            max_gap=max_gap, length=instance_length, stride=stride,
+            time_source=TimeSource(time_source),
+            sync=SyncMethod(sync),
+            tolerance=tolerance,
+            max_gap=max_gap,
+            length=instance_length,
+            stride=stride,
         ),
         split=SplitSettings(
-            method=SplitMethod(split_method), seed=seed, ratios=_ratios(ratios), block_size=block_size
+            method=SplitMethod(split_method),
+            seed=seed,
+            ratios=_ratios(ratios),
+            block_size=block_size,
         ),
         max_shard_rows=max_shard_rows,
         jobs=jobs,
@@ -89,7 +153,8 @@ def command(
     per = ", ".join(f"{k} {v}" for k, v in c["instances_per_split"].items())
     rejected = sum(c["rejected"].values())
     click.echo(
-        f"wrote {result.path}: {c['instances']} instances ({per}) from {len(result.meta['sources'])} "
+        f"wrote {result.path}: {c['instances']} instances ({per}) "
+        f"from {len(result.meta['sources'])} "
         f"recording(s); scans read {c['scans_read']}, accepted {c['accepted']}, rejected {rejected}"
     )
     for s in result.skipped:

@@ -24,13 +24,22 @@ def command(source: str, as_json: bool) -> None:
     c = meta["counts"]
     p = meta["profile"]
     click.echo(f"{meta['name']} {meta['version']}  ({root})")
-    click.echo(f"  format {meta['format']['version']}, written by studkit {meta['studkit_version']}"
-               f" at {meta['created']}")
+    click.echo(
+        f"  format {meta['format']['version']}, written by studkit {meta['studkit_version']}"
+        f" at {meta['created']}"
+    )
     click.echo(f"  profile {p['name']}: {len(p['sensors'])} sensors at {p['rate_hz']} Hz")
-    click.echo(f"  instances of {meta['instance']['length']} samples, stride {meta['instance']['stride']}")
+    click.echo(
+        f"  instances of {meta['instance']['length']} samples, stride {meta['instance']['stride']}"
+    )
     click.echo(f"  split {meta['split']['method']} (seed {meta['split']['seed']})")
     for split, s in meta["splits"].items():
         size = sum(sh["bytes"] for sh in s["shards"])
-        click.echo(f"    {split:<10} {s['rows']:>8} instances  {len(s['shards'])} shard(s)  {size:,} bytes")
-    click.echo(f"  sources {len(meta['sources'])}; scans read {c['scans_read']}, accepted {c['accepted']}, "
-               f"dropped for leakage {c['dropped_for_leakage']}")
+        click.echo(
+            f"    {split:<10} {s['rows']:>8} instances  {len(s['shards'])} shard(s)  {size:,} bytes"
+        )
+    click.echo(
+        f"  sources {len(meta['sources'])}; scans read {c['scans_read']}, "
+        f"accepted {c['accepted']}, "
+        f"dropped for leakage {c['dropped_for_leakage']}"
+    )

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -18,15 +19,21 @@ from studkit.sources.rosbag import inspect_bag
 def command(inputs: tuple[Path, ...], as_json: bool) -> None:
     """Show what a recording holds, without converting it."""
     profiles = [load_profile(n) for n in builtin_profiles()]
-    out = []
+    out: list[dict[str, Any]] = []
     for rec in discover(list(inputs)):
         s = inspect_bag(rec.path, display=rec.display)
         fits = [p.name for p in profiles if s.fits(p)]
-        out.append({
-            "file": s.path, "kind": s.kind, "duration_s": round(s.duration, 3),
-            "topics": [{"topic": t.topic, "type": t.msgtype, "count": t.count} for t in s.topics],
-            "profiles": fits,
-        })
+        out.append(
+            {
+                "file": s.path,
+                "kind": s.kind,
+                "duration_s": round(s.duration, 3),
+                "topics": [
+                    {"topic": t.topic, "type": t.msgtype, "count": t.count} for t in s.topics
+                ],
+                "profiles": fits,
+            }
+        )
     if as_json:
         click.echo(json.dumps(out, indent=2))
         return

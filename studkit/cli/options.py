@@ -17,7 +17,10 @@ def profile_options(f: F) -> F:
     f = click.option("--cmd-topic", default=None, help="Command topic (default: the profile's).")(f)
     f = click.option("--sonar-topic", default=None, help="Sonar topic (default: the profile's).")(f)
     return click.option(
-        "--profile", "profile_name", default="p3dx", show_default=True,
+        "--profile",
+        "profile_name",
+        default="p3dx",
+        show_default=True,
         help="Built-in profile name or a profile .toml file.",
     )(f)
 

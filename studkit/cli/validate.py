@@ -1,4 +1,4 @@
-"""`studkit validate DIR|BAG...`: prove a dataset is what it claims, or report a recording's sync."""
+"""`studkit validate DIR|BAG...`: prove a dataset is what it claims, or report recordings' sync."""
 
 from __future__ import annotations
 
@@ -32,7 +32,9 @@ def _validate_dir(root: Path, as_json: bool) -> int:
 
 
 def _validate_recordings(
-    inputs: list[Path], options: SampleOptions, profile_args: tuple[str, str | None, str | None],
+    inputs: list[Path],
+    options: SampleOptions,
+    profile_args: tuple[str, str | None, str | None],
     as_json: bool,
 ) -> int:
     profile = resolve_profile(*profile_args)
@@ -47,7 +49,9 @@ def _validate_recordings(
     for e in entries:
         b = e["sync_bias"]
         rej = ", ".join(f"{k} {v}" for k, v in e["rejected"].items() if v) or "none"
-        click.echo(f"{e['file']}: scans {e['scans_read']}, accepted {e['accepted']}, rejected: {rej}")
+        click.echo(
+            f"{e['file']}: scans {e['scans_read']}, accepted {e['accepted']}, rejected: {rej}"
+        )
         if b["count"]:
             click.echo(
                 f"  sync bias (s): min {b['min']:+.4f}  median {b['median']:+.4f}  "
@@ -66,8 +70,15 @@ def _validate_recordings(
 @click.option("--tolerance", type=float, default=0.1)
 @click.pass_context
 def command(
-    ctx: click.Context, inputs: tuple[Path, ...], as_json: bool, profile_name: str,
-    sonar_topic: str | None, cmd_topic: str | None, time_source: str, sync: str, tolerance: float,
+    ctx: click.Context,
+    inputs: tuple[Path, ...],
+    as_json: bool,
+    profile_name: str,
+    sonar_topic: str | None,
+    cmd_topic: str | None,
+    time_source: str,
+    sync: str,
+    tolerance: float,
 ) -> None:
     """Check a dataset folder (exit 1 on any violation), or report recordings' sync bias."""
     datasets = [p for p in inputs if (p / DATASET_JSON).is_file()]
@@ -80,4 +91,6 @@ def command(
     options = SampleOptions(
         time_source=TimeSource(time_source), sync=SyncMethod(sync), tolerance=tolerance
     )
-    ctx.exit(_validate_recordings(list(inputs), options, (profile_name, sonar_topic, cmd_topic), as_json))
+    ctx.exit(
+        _validate_recordings(list(inputs), options, (profile_name, sonar_topic, cmd_topic), as_json)
+    )

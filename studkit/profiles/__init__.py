@@ -176,7 +176,10 @@ def load_profile(name_or_path: str | Path) -> Profile:
     else:
         if str(name_or_path) not in builtin_profiles():
             known = ", ".join(builtin_profiles())
-            msg = f"unknown profile {name_or_path!r}; built-in profiles: {known}, or pass a .toml file"
+            msg = (
+                f"unknown profile {name_or_path!r}; built-in profiles: {known}, "
+                "or pass a .toml file"
+            )
             raise ProfileError(msg)
         text = (
             resources.files("studkit.profiles").joinpath(f"{name_or_path}.toml").read_text("utf-8")

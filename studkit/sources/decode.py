@@ -32,15 +32,18 @@ class _Buffer:
     def u32(self, offsets: I64) -> I64:
         """Little-endian uint32 at absolute `offsets` (caller checks bounds)."""
         idx = offsets[:, None] + np.arange(4)
-        return self.data[idx].view("<u4").reshape(-1).astype(np.int64)
+        out: I64 = self.data[idx].view("<u4").reshape(-1).astype(np.int64)
+        return out
 
     def f64(self, offsets: I64, count: int) -> F64:
         idx = offsets[:, None] + np.arange(8 * count)
-        return self.data[idx].view("<f8").reshape(len(offsets), count)
+        out: F64 = self.data[idx].view("<f8").reshape(len(offsets), count)
+        return out
 
     def f32(self, offsets: I64, count: int) -> F32:
         idx = offsets[:, None] + np.arange(4 * count)
-        return self.data[idx].view("<f4").reshape(len(offsets), count)
+        out: F32 = self.data[idx].view("<f4").reshape(len(offsets), count)
+        return out
 
 
 def _stamp(buf: _Buffer, at: I64, ok: npt.NDArray[np.bool_]) -> F64:

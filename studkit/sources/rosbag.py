@@ -222,11 +222,12 @@ def _pointcloud2(msgs: Sequence[Any], n: int) -> tuple[F32, I8, F64]:
 
 
 def _choose_time(stamps: F64, log_ns: Sequence[int], source: TimeSource) -> tuple[F64, int]:
-    log = np.asarray(log_ns, dtype=np.int64) * 1e-9
+    log: F64 = np.asarray(log_ns, dtype=np.int64).astype(np.float64) * 1e-9
     if source is TimeSource.LOG:
         return log, 0
     use_log = stamps == 0.0
-    return np.where(use_log, log, stamps), int(use_log.sum())
+    chosen: F64 = np.where(use_log, log, stamps)
+    return chosen, int(use_log.sum())
 
 
 def read_rosbag(
@@ -318,7 +319,10 @@ class BagSummary:
     def fits(self, profile: Profile) -> bool:
         """True when the bag has the profile's sonar and command topics with readable types."""
         types = {t.topic: normalise_msgtype(t.msgtype) for t in self.topics}
-        return types.get(profile.sonar_topic) in SONAR_TYPES and types.get(profile.cmd_topic) in CMD_TYPES
+        return (
+            types.get(profile.sonar_topic) in SONAR_TYPES
+            and types.get(profile.cmd_topic) in CMD_TYPES
+        )
 
 
 def inspect_bag(path: Path, *, display: str | None = None) -> BagSummary:
@@ -338,5 +342,6 @@ def inspect_bag(path: Path, *, display: str | None = None) -> BagSummary:
         msg = f"cannot read as a ROS bag ({detail}); check the file is a complete, indexed bag"
         raise RecordingError(spath, msg) from err
     empty = not any(t.count for t in topics)
-    return BagSummary(spath, bag_kind(path), topics, 0.0 if empty else start * 1e-9,
-                      0.0 if empty else end * 1e-9)
+    return BagSummary(
+        spath, bag_kind(path), topics, 0.0 if empty else start * 1e-9, 0.0 if empty else end * 1e-9
+    )
