@@ -7,6 +7,15 @@ The data flows recordings -> samples -> instances -> shards -> views:
 
 from studkit._version import __version__
 from studkit.convert import ConvertOptions, convert
+from studkit.loader import StudDataset, load
 from studkit.profiles import Profile, load_profile
 
-__all__ = ["ConvertOptions", "Profile", "__version__", "convert", "load_profile"]
+__all__ = [
+    "ConvertOptions",
+    "Profile",
+    "StudDataset",
+    "__version__",
+    "convert",
+    "load",
+    "load_profile",
+]

@@ -91,7 +91,7 @@ def main(out: Path = Path("demo-output")) -> int:
     report = validate_dataset(result.path)
     print(f"3. validated  {'OK' if report.ok else 'INVALID'} ({report.summary_line()})")
     for f in report.findings:
-        print(f"     {f.severity.value}: [{f.check}] {f.message}")
+        print(f"     {f}")
     ds = load(result.path, view="3d", split="train")
     x, y = next(iter(ds.batches(batch_size=256)))
     print(

@@ -53,6 +53,12 @@ class OutputExistsError(StudkitError, FileExistsError):
     exit_code = 2
 
 
+class MissingDependencyError(StudkitError, ImportError):
+    """An optional dependency (an extra) is needed and not installed."""
+
+    exit_code = 2
+
+
 class UsageError(StudkitError, ValueError):
     """Options that contradict each other or are out of range."""
 

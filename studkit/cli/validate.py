@@ -25,7 +25,7 @@ def _validate_dir(root: Path, as_json: bool) -> int:
         click.echo(json.dumps(report.to_dict(), indent=2))
     else:
         for f in report.findings:
-            click.echo(f"{f.severity.value}: [{f.check}] {f.file}: {f.message}")
+            click.echo(str(f))
         status = "valid" if report.ok else "INVALID"
         click.echo(f"{root}: {status} ({report.summary_line()})")
     return 0 if report.ok else 1
