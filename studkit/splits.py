@@ -73,16 +73,20 @@ def _cut(n: int, ratios: Sequence[float]) -> I8:
 
 def _purge(inst: Instances, labels: I8) -> I8:
     """Drop instances whose window shares a sample with a kept instance of another split."""
-    out = labels.copy()
-    last_end = dict.fromkeys(range(len(SPLITS)), -1)
-    starts = inst.end - (inst.length - 1)
-    for i in range(len(inst)):
-        s = int(out[i])
-        if any(e >= starts[i] for k, e in last_end.items() if k != s):
-            out[i] = DROPPED
+    n_splits = len(SPLITS)
+    others = [[k for k in range(n_splits) if k != s] for s in range(n_splits)]
+    last_end = [-1] * n_splits
+    lab = labels.tolist()
+    ends = inst.end.tolist()
+    for i, (s, end) in enumerate(zip(lab, ends, strict=True)):
+        start = end - (inst.length - 1)
+        for k in others[s]:
+            if last_end[k] >= start:
+                lab[i] = DROPPED
+                break
         else:
-            last_end[s] = int(inst.end[i])
-    return out
+            last_end[s] = end
+    return np.array(lab, dtype=np.int8)
 
 
 def _block_labels(inst: Instances, settings: SplitSettings) -> I8:
@@ -92,9 +96,14 @@ def _block_labels(inst: Instances, settings: SplitSettings) -> I8:
     seg_start = np.r_[0, np.flatnonzero(np.diff(inst.segment)) + 1]
     position = np.arange(len(inst)) - np.repeat(seg_start, np.diff(np.r_[seg_start, len(inst)]))
     block = position // settings.block_size
-    keys = {(int(s), int(b)) for s, b in zip(inst.segment.tolist(), block.tolist(), strict=True)}
-    draw = {k: _unit(f"{settings.seed}/{inst.recording}/{k[0]}/{k[1]}") for k in sorted(keys)}
-    u = np.array([draw[(s, b)] for s, b in zip(inst.segment.tolist(), block.tolist(), strict=True)])
+    # One draw per (segment, block), spread back over that block's instances.
+    pairs, inverse = np.unique(
+        np.stack([inst.segment.astype(np.int64), block.astype(np.int64)], axis=1),
+        axis=0,
+        return_inverse=True,
+    )
+    draw = np.array([_unit(f"{settings.seed}/{inst.recording}/{s}/{b}") for s, b in pairs.tolist()])
+    u = draw[inverse.reshape(-1)]
     labels = _by_ratio(u, settings.ratios)
     return _purge(inst, labels)
 

@@ -22,27 +22,44 @@ class _Buffer:
     """All messages of one topic joined into one byte array, with each message's offset."""
 
     def __init__(self, raws: Sequence[bytes | memoryview]) -> None:
-        self.lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
+        self.lengths = np.fromiter(map(len, raws), dtype=np.int64, count=len(raws))
         self.starts = np.zeros(len(raws), dtype=np.int64)
         if len(raws) > 1:
             np.cumsum(self.lengths[:-1], out=self.starts[1:])
         self.data = np.frombuffer(b"".join(raws), dtype=np.uint8)
         self.ends = self.starts + self.lengths
+        self.uniform = bool(len(raws)) and bool((self.lengths == self.lengths[0]).all())
 
     def u32(self, offsets: I64) -> I64:
         """Little-endian uint32 at absolute `offsets` (caller checks bounds)."""
-        idx = offsets[:, None] + np.arange(4)
-        out: I64 = self.data[idx].view("<u4").reshape(-1).astype(np.int64)
+        out: I64 = self._bytes(offsets, 4).view("<u4").reshape(-1).astype(np.int64)
         return out
 
+    def _bytes(self, offsets: I64, nbytes: int) -> npt.NDArray[np.uint8]:
+        """(len(offsets), nbytes) bytes starting at absolute `offsets` (caller checks bounds).
+
+        When every message has the same length and the field sits at the same place in each
+        (the usual case: one frame_id, one point count), rows of a 2-D view are copied instead
+        of gathering byte by byte.
+        """
+        n = len(self.lengths)
+        if n and len(offsets) and self.uniform:
+            width = int(self.lengths[0])
+            row, rel = np.divmod(offsets, width) if width else (offsets, offsets)
+            if width and (rel == rel[0]).all():
+                a = int(rel[0])
+                out: npt.NDArray[np.uint8] = self.data.reshape(n, width)[row, a : a + nbytes]
+                return out
+        idx = offsets[:, None] + np.arange(nbytes)
+        gathered: npt.NDArray[np.uint8] = self.data[idx]
+        return gathered
+
     def f64(self, offsets: I64, count: int) -> F64:
-        idx = offsets[:, None] + np.arange(8 * count)
-        out: F64 = self.data[idx].view("<f8").reshape(len(offsets), count)
+        out: F64 = self._bytes(offsets, 8 * count).view("<f8").reshape(len(offsets), count)
         return out
 
     def f32(self, offsets: I64, count: int) -> F32:
-        idx = offsets[:, None] + np.arange(4 * count)
-        out: F32 = self.data[idx].view("<f4").reshape(len(offsets), count)
+        out: F32 = self._bytes(offsets, 4 * count).view("<f4").reshape(len(offsets), count)
         return out
 
 
