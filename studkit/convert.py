@@ -217,7 +217,10 @@ def build_metadata(
         "splits": {
             s: {"rows": sum(sh["rows"] for sh in splits[s]), "shards": splits[s]} for s in SPLITS
         },
-        "sources": [r.info.to_dict() for r in results],
+        "sources": [
+            {**r.info.to_dict(), "scans_read": r.sync.scans_read, "accepted": r.sync.accepted}
+            for r in results
+        ],
         "counts": _counts(results, labels),
         "statistics": _train_statistics(results, labels, so.length),
     }

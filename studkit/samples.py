@@ -107,9 +107,11 @@ def synchronise(
 
     idx = match_commands(stream.scan_time, stream.cmd_time, method)
     has = idx >= 0
-    bias = np.full(stream.n_scans, np.inf)
-    bias[has] = stream.scan_time[has] - stream.cmd_time[idx[has]]
-    in_tol = np.abs(bias) < tolerance
+    bias64 = np.full(stream.n_scans, np.inf)
+    bias64[has] = stream.scan_time[has] - stream.cmd_time[idx[has]]
+    # Decide on the stored float32 value, so every written |sync_bias| is below the tolerance.
+    bias = bias64.astype(np.float32)
+    in_tol = np.abs(bias.astype(np.float64)) < tolerance
     rejected[Reason.NO_COMMAND.value] = int((usable & ~in_tol).sum())
     keep = usable & in_tol
 
@@ -124,7 +126,7 @@ def synchronise(
         ranges=ranges,
         linear=stream.linear[cmd],
         angular=stream.angular[cmd],
-        sync_bias=bias[keep].astype(np.float32),
+        sync_bias=bias[keep],
         scan_index=np.flatnonzero(keep).astype(np.int64),
         domain=stream.domain,
     )

@@ -26,7 +26,7 @@ import pyarrow.parquet as pq
 
 from studkit.constants import SPLITS
 from studkit.errors import DatasetFormatError
-from studkit.format.metadata import check_format_version, schema_errors
+from studkit.format.metadata import check_format_version, reject_json_constant, schema_errors
 from studkit.format.schema import arrow_schema
 
 __all__ = ["Check", "Finding", "Severity", "Summary", "ValidationReport", "validate_dataset"]
@@ -266,15 +266,11 @@ def _plan(meta: dict[str, Any]) -> _Plan:
     )
 
 
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not JSON")
-
-
 def _load_meta(root: Path, out: _Collector) -> tuple[dict[str, Any] | None, bool]:
     """(dataset.json or None, whether its format is one this reader knows)."""
     path = root / DATASET_JSON
     try:
-        meta = json.loads(path.read_text("utf-8"), parse_constant=_reject_constant)
+        meta = json.loads(path.read_text("utf-8"), parse_constant=reject_json_constant)
     except (OSError, ValueError) as err:
         out.add(Check.METADATA, DATASET_JSON, f"missing or not valid JSON ({err})")
         return None, True
@@ -399,8 +395,8 @@ def _check_batch(batch: pa.RecordBatch, plan: _Plan, flag: _Rows) -> None:
     time = batch.column("time").to_numpy()
     flag.flag(Check.TIMESTAMPS, time != ts[:, -1], "time {!r} is not the newest timestamp", time)
     bias = np.abs(_values(batch.column("sync_bias"), k, n_t))
-    # the writer keeps |bias| < tolerance in float64; float32 may round it onto the tolerance
-    bad = ~((bias.astype(np.float64) < plan.tolerance) | (bias == np.float32(plan.tolerance)))
+    # the writer decides on the stored float32 value, so the check is strict
+    bad = ~(bias.astype(np.float64) < plan.tolerance)
     text = f"|sync_bias| {{!r}} at position {{}} is not below tolerance_s {plan.tolerance:g}"
     flag.flag(Check.SYNC_BIAS, bad.any(axis=1), text, bias[np.arange(k), _first(bad)], _first(bad))
     r = _values(batch.column("ranges"), k, n_t, n_s)

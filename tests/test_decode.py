@@ -206,12 +206,6 @@ def test_twist_decoder_equals_deserializer(enc: str) -> None:
     assert st[50] == ScanStatus.MALFORMED and np.isnan(lin[50])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="big-endian CDR sonar messages are marked malformed by the numpy decoder and never "
-    "handed to rosbags' deserializer, although rosbags reads them (decode.py's docstring says "
-    "the caller would)",
-)
 def test_big_endian_cdr_bag_is_read(tmp_path: Path, p3dx: Profile) -> None:
     rec = make_recording("be", 80, seed=41, defects=Defects())
     store = _store("cdr")

@@ -69,6 +69,12 @@ def check_format_version(meta: dict[str, Any], where: str) -> None:
         raise DatasetFormatError(msg)
 
 
+def reject_json_constant(name: str) -> Any:
+    """`json.loads(parse_constant=...)` hook: NaN and Infinity are not JSON."""
+    msg = f"{name} is not allowed in dataset.json"
+    raise ValueError(msg)
+
+
 def read_metadata(root: Path, *, validate: bool = True) -> dict[str, Any]:
     """dataset.json of a dataset folder, checked for format version (and schema if asked)."""
     path = root / "dataset.json"
@@ -76,8 +82,8 @@ def read_metadata(root: Path, *, validate: bool = True) -> dict[str, Any]:
         msg = f"{root}: no dataset.json; not a studkit dataset folder"
         raise DatasetFormatError(msg)
     try:
-        meta = json.loads(path.read_text("utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        meta = json.loads(path.read_text("utf-8"), parse_constant=reject_json_constant)
+    except (json.JSONDecodeError, UnicodeDecodeError, ValueError) as err:
         msg = f"{path}: not valid JSON ({err}); the dataset is damaged, convert it again"
         raise DatasetFormatError(msg) from err
     if not isinstance(meta, dict):

@@ -2,8 +2,8 @@
 
 `sensor_msgs/PointCloud` and `geometry_msgs/Twist` are decoded for all messages at once from
 their serialized bytes (ROS1 and little-endian CDR), without building a Python object per message.
-They are tested equal to rosbags' own deserializer; anything they cannot decode (big-endian CDR,
-truncated bytes) is marked MALFORMED here or left to the deserializer path by the caller.
+They are tested equal to rosbags' own deserializer. Truncated bytes are marked MALFORMED; the
+reader sends topics with big-endian CDR messages through rosbags' deserializer instead.
 """
 
 from __future__ import annotations

@@ -146,6 +146,11 @@ def _pick(
 _HOT_TYPES = frozenset({"sensor_msgs/msg/PointCloud", "geometry_msgs/msg/Twist"})
 
 
+def _has_big_endian(raws: Sequence[bytes]) -> bool:
+    """True when any CDR message is big-endian (the numpy decoders read little-endian only)."""
+    return any(len(raw) > 1 and raw[1] != 1 for raw in raws)
+
+
 def _read_topics(
     path: Path, profile: Profile, spath: str, progress: bool
 ) -> tuple[_Read, dict[str, int]]:
@@ -182,7 +187,7 @@ def _read_topics(
             profile.cmd_topic: sum(c.msgcount for c in cmd.connections),
         }
         for topic in (sonar, cmd):
-            if topic.msgtype not in _HOT_TYPES:
+            if topic.msgtype not in _HOT_TYPES or (reader.is2 and _has_big_endian(topic.raws)):
                 topic.msgs = [reader.deserialize(raw, topic.msgtype) for raw in topic.raws]
         read = _Read(sonar, cmd, not reader.is2, reader.start_time, reader.end_time)
     return read, promised
@@ -505,6 +510,21 @@ def _stamp(msg: Any) -> float:
     return float(msg.header.stamp.sec) + float(msg.header.stamp.nanosec) * 1e-9
 
 
+def _pointcloud(msgs: Sequence[Any], n: int) -> tuple[F32, I8, F64]:
+    """x, y of deserialized PointCloud messages (the path for big-endian CDR)."""
+    m = len(msgs)
+    ranges = np.full((m, n), np.nan, dtype=np.float32)
+    status = np.full(m, ScanStatus.POINT_COUNT, dtype=np.int8)
+    stamps = np.array([_stamp(x) for x in msgs], dtype=np.float64)
+    for i, msg in enumerate(msgs):
+        if len(msg.points) == n:
+            xy = np.array([[p.x, p.y] for p in msg.points], dtype=np.float32)[None]
+            d, st = distances(xy)
+            ranges[i], status[i] = d[0], st[0]
+    ranges[status != ScanStatus.OK] = np.nan
+    return ranges, status, stamps
+
+
 def _pointcloud2(msgs: Sequence[Any], n: int) -> tuple[F32, I8, F64]:
     """x, y of PointCloud2 messages (float32 or float64 fields) -> distances, status, stamps."""
     m = len(msgs)
@@ -570,17 +590,24 @@ def read_rosbag(
         n = profile.n_sensors
         if sonar.msgs is None:
             ranges, status, stamps = decode_pointcloud(sonar.raws, n_points=n, cdr=cdr)
+        elif sonar.msgtype == "sensor_msgs/msg/PointCloud":
+            ranges, status, stamps = _pointcloud(sonar.msgs, n)
         else:
             ranges, status, stamps = _pointcloud2(sonar.msgs, n)
         if cmd.msgs is None:
             linear, angular, cstatus = decode_twist(cmd.raws, cdr=cdr)
             cmd_stamps = np.zeros(len(cmd.raws))
         else:
-            msgs = cmd.msgs
-            linear = np.array([m.twist.linear.x for m in msgs], dtype=np.float32)
-            angular = np.array([m.twist.angular.z for m in msgs], dtype=np.float32)
-            cstatus = np.zeros(len(msgs), dtype=np.int8)
-            cmd_stamps = np.array([_stamp(m) for m in msgs], dtype=np.float64)
+            stamped = cmd.msgtype == "geometry_msgs/msg/TwistStamped"
+            twists = [m.twist if stamped else m for m in cmd.msgs]
+            linear = np.array([t.linear.x for t in twists], dtype=np.float32)
+            angular = np.array([t.angular.z for t in twists], dtype=np.float32)
+            cstatus = np.zeros(len(twists), dtype=np.int8)
+            cmd_stamps = (
+                np.array([_stamp(m) for m in cmd.msgs], dtype=np.float64)
+                if stamped
+                else np.zeros(len(twists))
+            )
         start, end = read.start_ns, read.end_ns
     except RecordingError:
         raise
