@@ -31,7 +31,7 @@ from studkit.errors import (
 from studkit.format.checksums import write_checksums
 from studkit.format.layout import Layout
 from studkit.format.metadata import created_timestamp, dump_json, format_block
-from studkit.format.schema import field_descriptions
+from studkit.format.schema import ShardSpec, field_descriptions
 from studkit.format.shards import DEFAULT_MAX_SHARD_ROWS, Piece, write_split
 from studkit.profiles import Profile
 from studkit.recording import RecordingResult, SampleOptions, convert_recording
@@ -166,15 +166,33 @@ def _counts(
     }
 
 
+def shard_spec(options: ConvertOptions, results: Sequence[RecordingResult]) -> ShardSpec:
+    """The shard columns: class labels from the profile, scene tags when any source has them."""
+    return ShardSpec(
+        length=options.samples.length,
+        n_sensors=options.profile.n_sensors,
+        classes=options.profile.label_kind == "classes",
+        scenes=any(r.sync.samples.scene is not None for r in results),
+    )
+
+
 def _train_statistics(
-    results: Sequence[RecordingResult], labels: Sequence[np.ndarray[Any, Any]], length: int
+    results: Sequence[RecordingResult],
+    labels: Sequence[np.ndarray[Any, Any]],
+    length: int,
+    profile: Profile,
 ) -> dict[str, Any]:
     parts = []
     for res, lab in zip(results, labels, strict=True):
         s = res.sync.samples
         mask = covered(res.instances.end[lab == 0], length, len(s))
-        parts.append((s.ranges, {"linear": s.linear, "angular": s.angular}, mask))
-    return split_statistics(parts)
+        values: dict[str, np.ndarray[Any, Any]] = (
+            {"action": s.action}
+            if s.action is not None
+            else {"linear": s.linear, "angular": s.angular}
+        )
+        parts.append((s.ranges, values, mask))
+    return split_statistics(parts, classes=profile.classes, n_sensors=profile.n_sensors)
 
 
 def build_metadata(
@@ -185,6 +203,7 @@ def build_metadata(
 ) -> dict[str, Any]:
     """dataset.json for the converted results and written shards."""
     p, so, sp = options.profile, options.samples, options.split
+    spec = shard_spec(options, results)
     meta: dict[str, Any] = {
         "format": format_block(),
         "name": options.name,
@@ -197,6 +216,8 @@ def build_metadata(
         "fields": field_descriptions(
             length=so.length,
             n_sensors=p.n_sensors,
+            classes=spec.classes,
+            scenes=spec.scenes,
             linear_unit=p.units.get("linear", "m/s"),
             angular_unit=p.units.get("angular", "rad/s"),
         ),
@@ -222,7 +243,7 @@ def build_metadata(
             for r in results
         ],
         "counts": _counts(results, labels),
-        "statistics": _train_statistics(results, labels, so.length),
+        "statistics": _train_statistics(results, labels, so.length, p),
     }
     if options.release_notes:
         meta["release_notes"] = options.release_notes
@@ -245,12 +266,7 @@ def write_dataset(
         ]
         pieces = [pc for pc in pieces if pc.positions.size]
         shards = write_split(
-            root,
-            split,
-            pieces,
-            length=options.samples.length,
-            n_sensors=options.profile.n_sensors,
-            max_rows=options.max_shard_rows,
+            root, split, pieces, spec=shard_spec(options, results), max_rows=options.max_shard_rows
         )
         splits[split] = [s.to_dict() for s in shards]
     meta = build_metadata(options, results, labels, splits)

@@ -21,7 +21,7 @@ from studkit.profiles import Profile
 from studkit.samples import SyncMethod, SyncResult, synchronise
 from studkit.sources.base import SourceInfo, Stream, TimeSource
 from studkit.sources.discover import RecordingInput
-from studkit.sources.rosbag import read_rosbag
+from studkit.sources.registry import read_recording
 
 HISTOGRAM_BINS = 20
 
@@ -52,6 +52,7 @@ class RecordingResult:
     commands_read: int
     commands_rejected: int
     header_fallbacks: int
+    notes: tuple[str, ...] = ()
 
     @property
     def recording(self) -> str:
@@ -75,6 +76,7 @@ class RecordingResult:
             "segments": int(np.unique(self.segments).size),
             "instances": len(self.instances),
             "sync_bias": bias_summary(s.samples.sync_bias, tolerance),
+            **({"notes": list(self.notes)} if self.notes else {}),
         }
 
 
@@ -108,21 +110,18 @@ def read_stream(
     rec: RecordingInput, profile: Profile, options: SampleOptions, *, progress: bool = False
 ) -> Stream:
     """Read one recording with the reader its kind needs."""
-    return read_rosbag(
-        rec.path,
-        profile,
-        recording=rec.recording,
-        time_source=options.time_source,
-        display=rec.display,
-        progress=progress,
-    )
+    return read_recording(rec, profile, time_source=options.time_source, progress=progress)
 
 
 def convert_recording(
     rec: RecordingInput, profile: Profile, options: SampleOptions, *, progress: bool = False
 ) -> RecordingResult:
     """Read, synchronise, segment and cut one recording into instances."""
-    stream = read_stream(rec, profile, options, progress=progress)
+    return from_stream(read_stream(rec, profile, options, progress=progress), profile, options)
+
+
+def from_stream(stream: Stream, profile: Profile, options: SampleOptions) -> RecordingResult:
+    """Synchronise, segment and cut an already read stream into instances."""
     sync = synchronise(stream, profile, method=options.sync, tolerance=options.tolerance)
     segs = segment_ids(sync.samples, options.gap_for(profile))
     inst = make_instances(sync.samples, segs, length=options.length, stride=options.stride)
@@ -134,4 +133,5 @@ def convert_recording(
         commands_read=stream.n_commands + stream.commands_rejected,
         commands_rejected=stream.commands_rejected,
         header_fallbacks=stream.header_fallbacks,
+        notes=stream.notes,
     )

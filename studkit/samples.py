@@ -38,6 +38,8 @@ class Samples:
     scan_index: I64
     """Index of each sample's scan among all scans read (a gap in it marks a rejected scan)."""
     domain: str = "real"
+    action: npt.NDArray[np.int8] | None = None
+    scene: npt.NDArray[np.str_] | None = None
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
@@ -129,6 +131,8 @@ def synchronise(
         sync_bias=bias[keep],
         scan_index=np.flatnonzero(keep).astype(np.int64),
         domain=stream.domain,
+        action=None if stream.action is None else stream.action[cmd],
+        scene=None if stream.scene is None else stream.scene[keep],
     )
     return SyncResult(
         samples=samples,

@@ -48,12 +48,15 @@ def split_statistics(
     ],
     *,
     classes: Sequence[str] = (),
+    n_sensors: int,
 ) -> dict[str, Any]:
     """Statistics from (ranges, labels, covered-mask) per recording."""
     ranges = [r[m] for r, _, m in parts]
     out: dict[str, Any] = {
         "split": "train",
-        "ranges": summarise(np.concatenate(ranges) if ranges else np.zeros((0, 0), np.float32)),
+        "ranges": summarise(
+            np.concatenate(ranges) if ranges else np.zeros((0, n_sensors), np.float32)
+        ),
     }
     label_keys = sorted({k for _, labels, _ in parts for k in labels})
     for key in label_keys:

@@ -220,6 +220,7 @@ class _Plan:
     lower: F64
     upper: F64
     random_split: bool
+    scenes: bool
     split_rows: dict[str, int]
     shards: tuple[_Shard, ...]
     max_samples: int
@@ -255,6 +256,7 @@ def _plan(meta: dict[str, Any]) -> _Plan:
         lower=np.array([_centre_distance(s, float(s["range_min"])) for s in sensors]),
         upper=np.array([_centre_distance(s, float(s["range_max"])) for s in sensors]),
         random_split=meta["split"]["method"] == "random",
+        scenes="scene" in meta["fields"],
         split_rows={s: _int(splits[s]["rows"]) for s in SPLITS},
         shards=tuple(
             _shard(split, i, len(splits[split]["shards"]), s)
@@ -351,7 +353,9 @@ def _check_declared(plan: _Plan, actual: dict[str, tuple[str, int]], out: _Colle
 def _check_schema(actual: pa.Schema, plan: _Plan, file: str, out: _Collector) -> bool:
     """Column names, types and nullability equal the schema dataset.json implies."""
     classes = plan.n_classes is not None
-    want = arrow_schema(length=plan.length, n_sensors=plan.n_sensors, classes=classes)
+    want = arrow_schema(
+        length=plan.length, n_sensors=plan.n_sensors, classes=classes, scenes=plan.scenes
+    )
     if actual.names != want.names:
         out.add(Check.SCHEMA, file, f"columns {actual.names} differ from {want.names}")
         return False

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import pyarrow as pa
@@ -10,7 +11,24 @@ LABEL_COLUMNS_CONTINUOUS = ("linear", "angular")
 LABEL_COLUMN_CLASSES = "action"
 
 
-def arrow_schema(*, length: int, n_sensors: int, classes: bool = False) -> pa.Schema:
+@dataclass(frozen=True)
+class ShardSpec:
+    """What decides a shard's columns: instance length, sensors, class labels, scene tags."""
+
+    length: int
+    n_sensors: int
+    classes: bool = False
+    scenes: bool = False
+
+    def schema(self) -> pa.Schema:
+        return arrow_schema(
+            length=self.length, n_sensors=self.n_sensors, classes=self.classes, scenes=self.scenes
+        )
+
+
+def arrow_schema(
+    *, length: int, n_sensors: int, classes: bool = False, scenes: bool = False
+) -> pa.Schema:
     """Columns of one shard: one row per instance (SPEC.md section 4)."""
     f32 = pa.list_(pa.float32(), length)
     fields = [
@@ -30,6 +48,8 @@ def arrow_schema(*, length: int, n_sensors: int, classes: bool = False) -> pa.Sc
         pa.field("sync_bias", f32, nullable=False),
         pa.field("domain", pa.string(), nullable=False),
     ]
+    if scenes:
+        fields.append(pa.field("scene", pa.string(), nullable=False))
     return pa.schema(fields)
 
 
@@ -38,6 +58,7 @@ def field_descriptions(
     length: int,
     n_sensors: int,
     classes: bool = False,
+    scenes: bool = False,
     linear_unit: str = "m/s",
     angular_unit: str = "rad/s",
 ) -> dict[str, dict[str, Any]]:
@@ -80,4 +101,6 @@ def field_descriptions(
         )
     out["sync_bias"] = d("float32", [length], "s", ["time"], "t_scan - t_command, signed")
     out["domain"] = d("string", [], None, [], "'real' or 'sim'")
+    if scenes:
+        out["scene"] = d("string", [], None, [], "scene of the newest sample ('' when untagged)")
     return out

@@ -23,14 +23,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from studkit.format.layout import shard_name
-from studkit.format.schema import arrow_schema
+from studkit.format.schema import ShardSpec
 from studkit.recording import RecordingResult
 
 I64 = npt.NDArray[np.int64]
 ROW_GROUP_ROWS = 4096
 DEFAULT_MAX_SHARD_ROWS = 25_000
 """About 100 MB of uncompressed STUD instances (48 x 16 float32 ranges plus labels) per shard."""
-DICTIONARY_COLUMNS = ("recording", "domain")
+DICTIONARY_COLUMNS = ("recording", "domain", "scene")
 STATISTICS_COLUMNS = ("instance_id", "recording", "segment", "end", "time", "domain")
 
 
@@ -82,8 +82,9 @@ def _repeat(text: str, count: int) -> pa.Array:
     return _strings([text] * count)
 
 
-def build_table(pieces: Sequence[Piece], *, length: int, n_sensors: int) -> pa.Table:
+def build_table(pieces: Sequence[Piece], spec: ShardSpec) -> pa.Table:
     """One Arrow table (one row per instance) from slices of recordings."""
+    length, n_sensors = spec.length, spec.n_sensors
     rows = sum(int(p.positions.size) for p in pieces)
     end = np.empty(rows, np.int64)
     segment = np.empty(rows, np.int32)
@@ -91,10 +92,12 @@ def build_table(pieces: Sequence[Piece], *, length: int, n_sensors: int) -> pa.T
     ranges = np.empty((rows, length, n_sensors), np.float32)
     linear = np.empty((rows, length), np.float32)
     angular = np.empty((rows, length), np.float32)
+    action = np.zeros((rows, length), np.int8)
     bias = np.empty((rows, length), np.float32)
     ids: list[str] = []
     recs: list[str] = []
     domains: list[str] = []
+    scenes: list[str] = []
     at = 0
     offsets = np.arange(length) - (length - 1)
     for p in pieces:
@@ -110,12 +113,20 @@ def build_table(pieces: Sequence[Piece], *, length: int, n_sensors: int) -> pa.T
         np.take(s.linear, win, axis=0, out=linear[sl])
         np.take(s.angular, win, axis=0, out=angular[sl])
         np.take(s.sync_bias, win, axis=0, out=bias[sl])
+        if spec.classes and s.action is not None:
+            np.take(s.action, win, axis=0, out=action[sl])
+        if spec.scenes:
+            scenes.extend([""] * k if s.scene is None else s.scene[e].tolist())
         ids.extend(f"{inst.recording}/{x}" for x in e.tolist())
         recs.extend([inst.recording] * k)
         domains.extend([s.domain] * k)
         at += k
 
-    schema = arrow_schema(length=length, n_sensors=n_sensors)
+    labels = (
+        [_fixed(action, pa.int8(), length)]
+        if spec.classes
+        else [_fixed(linear, pa.float32(), length), _fixed(angular, pa.float32(), length)]
+    )
     arrays = [
         _strings(ids),
         _strings(recs),
@@ -124,12 +135,13 @@ def build_table(pieces: Sequence[Piece], *, length: int, n_sensors: int) -> pa.T
         _primitive(ts[:, -1] if rows else np.zeros(0), pa.float64()),
         _fixed(ts, pa.float64(), length),
         _fixed(ranges, pa.float32(), length, n_sensors),
-        _fixed(linear, pa.float32(), length),
-        _fixed(angular, pa.float32(), length),
+        *labels,
         _fixed(bias, pa.float32(), length),
         _strings(domains),
     ]
-    return pa.Table.from_arrays(arrays, schema=schema)
+    if spec.scenes:
+        arrays.append(_strings(scenes))
+    return pa.Table.from_arrays(arrays, schema=spec.schema())
 
 
 def _chunks(pieces: Sequence[Piece], max_rows: int) -> list[list[Piece]]:
@@ -148,10 +160,10 @@ def _chunks(pieces: Sequence[Piece], max_rows: int) -> list[list[Piece]]:
     return [g for g in groups if g]
 
 
-def _tables(group: Sequence[Piece], *, length: int, n_sensors: int) -> Iterator[pa.Table]:
+def _tables(group: Sequence[Piece], spec: ShardSpec) -> Iterator[pa.Table]:
     """The row groups of one shard, built one at a time."""
     for chunk in _chunks(group, ROW_GROUP_ROWS):
-        yield build_table(chunk, length=length, n_sensors=n_sensors)
+        yield build_table(chunk, spec)
 
 
 class _ShardWriter(threading.Thread):
@@ -206,11 +218,11 @@ MAX_ACTIVE_SHARDS = 2
 
 
 def write_split(
-    root: Path, split: str, pieces: Sequence[Piece], *, length: int, n_sensors: int, max_rows: int
+    root: Path, split: str, pieces: Sequence[Piece], *, spec: ShardSpec, max_rows: int
 ) -> list[ShardInfo]:
     """Write a split's shards under `root/data/`; returns their path, rows, bytes and sha256."""
     groups = _chunks(pieces, max_rows)
-    schema = arrow_schema(length=length, n_sensors=n_sensors)
+    schema = spec.schema()
     writers: list[_ShardWriter] = []
     try:
         for i, group in enumerate(groups):
@@ -222,7 +234,7 @@ def write_split(
             writer.start()
             writers.append(writer)
             try:
-                for table in _tables(group, length=length, n_sensors=n_sensors):
+                for table in _tables(group, spec):
                     if writer.error is not None:
                         break
                     writer.put(table)

@@ -80,7 +80,10 @@ class Stream:
     """One recording's scans and commands in the order they were logged.
 
     `scan_time` is the time chosen by the time source; `ranges` holds centre distances (NaN where
-    `scan_status` is not OK); `header_zero` counts scans that fell back to log time.
+    `scan_status` is not OK); `header_fallbacks` counts scans that fell back to log time.
+    Class-labelled sources give `action` (a class index per command; linear and angular are then
+    NaN); simulator logs give `scene`, one tag per scan. `notes` say what the source made up
+    (e.g. synthesised timestamps) and go into the report.
     """
 
     info: SourceInfo
@@ -93,6 +96,9 @@ class Stream:
     domain: str = "real"
     header_fallbacks: int = 0
     commands_rejected: int = 0
+    action: I8 | None = None
+    scene: npt.NDArray[np.str_] | None = None
+    notes: tuple[str, ...] = ()
 
     @property
     def n_scans(self) -> int:

@@ -1,18 +1,33 @@
 """Expand the INPUT arguments of `convert` into recordings, each with a unique name.
 
-A file is a recording when its suffix is known (`.bag`, `.db3`, `.mcap`); a folder with a
+A file is a recording when its suffix is known (`READER_BY_SUFFIX`); a folder with a
 `metadata.yaml` is one ROS2 recording; any other folder is searched recursively. A recording's
 name is its path relative to the INPUT it was found under, without the suffix.
 """
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 from pathlib import Path
 
 from studkit.errors import RecordingError, UsageError
 
-BAG_SUFFIXES = frozenset({".bag", ".db3", ".mcap"})
+
+class ReaderKind(enum.StrEnum):
+    """Which reader turns a recording into a Stream (`studkit.sources.registry`)."""
+
+    ROSBAG = "rosbag"
+    SIMLOG = "simlog"
+
+
+READER_BY_SUFFIX: dict[str, ReaderKind] = {
+    ".bag": ReaderKind.ROSBAG,
+    ".db3": ReaderKind.ROSBAG,
+    ".mcap": ReaderKind.ROSBAG,
+    ".jsonl": ReaderKind.SIMLOG,
+}
+BAG_SUFFIXES = frozenset(s for s, k in READER_BY_SUFFIX.items() if k is ReaderKind.ROSBAG)
 
 
 @dataclass(frozen=True)
@@ -21,7 +36,7 @@ class RecordingInput:
 
     path: Path
     recording: str
-    reader: str  # "rosbag"
+    reader: ReaderKind
 
     @property
     def display(self) -> str:
@@ -49,9 +64,17 @@ def _walk(folder: Path) -> list[Path]:
             found.append(child)
         elif child.is_dir():
             found.extend(_walk(child))
-        elif child.suffix in BAG_SUFFIXES:
+        elif child.suffix in READER_BY_SUFFIX:
             found.append(child)
     return found
+
+
+def _known() -> str:
+    return ", ".join(sorted(READER_BY_SUFFIX))
+
+
+def _kind(path: Path) -> ReaderKind:
+    return ReaderKind.ROSBAG if path.is_dir() else READER_BY_SUFFIX[path.suffix]
 
 
 def discover(inputs: list[Path]) -> list[RecordingInput]:
@@ -61,20 +84,20 @@ def discover(inputs: list[Path]) -> list[RecordingInput]:
         if not given.exists():
             raise RecordingError(str(given), "no such file or folder")
         if given.is_file() or _is_ros2_folder(given):
-            if given.is_file() and given.suffix not in BAG_SUFFIXES:
+            if given.is_file() and given.suffix not in READER_BY_SUFFIX:
                 msg = (
                     f"unknown recording type {given.suffix or '(no suffix)'}; "
-                    f"studkit reads {', '.join(sorted(BAG_SUFFIXES))} files and ROS2 bag folders"
+                    f"studkit reads {_known()} files and ROS2 bag folders"
                 )
                 raise RecordingError(str(given), msg)
-            out.append(RecordingInput(given, _name(given, given.parent), "rosbag"))
+            out.append(RecordingInput(given, _name(given, given.parent), _kind(given)))
             continue
         found = _walk(given)
         if not found:
             raise RecordingError(
-                str(given), "folder holds no recordings (.bag, .db3, .mcap or ROS2 folders)"
+                str(given), f"folder holds no recordings ({_known()} files or ROS2 folders)"
             )
-        out.extend(RecordingInput(p, _name(p, given), "rosbag") for p in found)
+        out.extend(RecordingInput(p, _name(p, given), _kind(p)) for p in found)
     names: dict[str, Path] = {}
     for rec in out:
         if rec.recording in names:
