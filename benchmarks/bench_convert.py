@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from studkit.profiles import load_profile
+
 SONAR = "/RosAria/sonar"
 CMD = "/RosAria/cmd_vel"
 PC = "sensor_msgs/msg/PointCloud"
@@ -35,25 +37,6 @@ TWIST = "geometry_msgs/msg/Twist"
 T0_NS = 1_700_000_000_000_000_000
 PERIOD_NS = 100_000_000
 N_SENSORS = 16
-# SPEC.md section 1: x, y in millimetres, heading in degrees.
-POSES_MM = (
-    (69, 136, 90),
-    (114, 119, 50),
-    (148, 78, 30),
-    (166, 27, 10),
-    (166, -27, -10),
-    (148, -78, -30),
-    (114, -119, -50),
-    (69, -136, -90),
-    (-157, -136, -90),
-    (-203, -119, -130),
-    (-237, -78, -150),
-    (-255, -27, -170),
-    (-255, 27, 170),
-    (-237, 78, 150),
-    (-203, 119, 130),
-    (-157, 136, 90),
-)
 
 
 # ---------------------------------------------------------------- the recording
@@ -62,8 +45,10 @@ POSES_MM = (
 def corridor_points(n: int, seed: int = 0) -> tuple[npt.NDArray[np.float32], npt.NDArray[Any]]:
     """(n, 16, 2) sonar points of a robot wandering a 2.4 m corridor, and (n, 2) commands."""
     rng = np.random.default_rng(seed)
-    pose = np.array(POSES_MM, dtype=np.float64)
-    mx, my, heading = pose[:, 0] / 1000, pose[:, 1] / 1000, np.radians(pose[:, 2])
+    sensors = load_profile("p3dx").sensors
+    mx = np.array([s.x for s in sensors])
+    my = np.array([s.y for s in sensors])
+    heading = np.radians([s.heading_deg for s in sensors])
     t = np.arange(n) * 0.1
     angular = 0.35 * np.sin(t / 7.0) + 0.1 * np.sin(t / 1.3) + rng.normal(0, 0.02, n)
     linear = 0.35 + 0.1 * np.sin(t / 11.0) + rng.normal(0, 0.01, n)
