@@ -239,7 +239,12 @@ def build_metadata(
             s: {"rows": sum(sh["rows"] for sh in splits[s]), "shards": splits[s]} for s in SPLITS
         },
         "sources": [
-            {**r.info.to_dict(), "scans_read": r.sync.scans_read, "accepted": r.sync.accepted}
+            {
+                **r.info.to_dict(),
+                "scans_read": r.sync.scans_read,
+                "accepted": r.sync.accepted,
+                **({"notes": list(r.notes)} if r.notes else {}),
+            }
             for r in results
         ],
         "counts": _counts(results, labels),

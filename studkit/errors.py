@@ -28,6 +28,10 @@ class RecordingError(StudkitError, ValueError):
         self.path = path
         self.reason = message
 
+    def __reduce__(self) -> tuple[type[RecordingError], tuple[str, str]]:
+        # Travel between processes (`--jobs N`) with both arguments.
+        return (type(self), (self.path, self.reason))
+
 
 class DatasetFormatError(StudkitError, ValueError):
     """A dataset on disk breaks the format (unknown version, bad metadata, missing file)."""

@@ -219,6 +219,22 @@ def test_skip_bad_lists_bad_files_and_converts_the_rest(
         assert f"skipped {p}: " in result.stderr
 
 
+def test_jobs_2_with_a_bad_recording(
+    corpus: Corpus, bad_inputs: dict[str, tuple[Path, list[str]]], tmp_path: Path
+) -> None:
+    """An error raised in a worker process reaches the parent whole: one line, or skipped."""
+    good = corpus.items["ros1_pc"].path
+    bad = bad_inputs["truncated.bag"][0]
+    out = tmp_path / "ds"
+    result = run("convert", good, bad, "-o", out, "--jobs", "2")
+    assert_one_line_error(result, bad, *bad_inputs["truncated.bag"][1])
+    assert not out.exists()
+    result = run("convert", good, bad, "-o", out, "--jobs", "2", "--skip-bad")
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "report.json").read_text("utf-8"))
+    assert [s["status"] for s in report["sources"]] == ["converted", "skipped"]
+
+
 def test_skip_bad_with_nothing_good_fails(
     bad_inputs: dict[str, tuple[Path, list[str]]], tmp_path: Path
 ) -> None:

@@ -213,8 +213,8 @@ def test_discover_walks_folders(tmp_path: Path) -> None:
 def test_discover_refuses(tmp_path: Path) -> None:
     with pytest.raises(RecordingError, match="no such file"):
         discover([tmp_path / "missing.bag"])
-    with pytest.raises(RecordingError, match=r"unknown recording type \.csv"):
-        discover([_touch(tmp_path / "x.csv")])
+    with pytest.raises(RecordingError, match=r"unknown recording type \.txt"):
+        discover([_touch(tmp_path / "x.txt")])
     (tmp_path / "empty").mkdir()
     with pytest.raises(RecordingError, match="holds no recordings"):
         discover([tmp_path / "empty"])

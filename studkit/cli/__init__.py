@@ -39,9 +39,9 @@ def cli() -> None:
 
 
 def _register() -> None:
-    from studkit.cli import convert, info, inspect, validate
+    from studkit.cli import compare, convert, export, info, inspect, validate
 
-    for module in (convert, validate, inspect, info):
+    for module in (convert, validate, inspect, info, export, compare):
         cli.add_command(module.command)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from studkit.cli.options import profile_options, resolve_profile
+from studkit.cli.options import resolve_profile
 from studkit.convert import ConvertOptions, convert
 from studkit.errors import UsageError
 from studkit.format.shards import DEFAULT_MAX_SHARD_ROWS
@@ -15,6 +15,8 @@ from studkit.instances import DEFAULT_LENGTH
 from studkit.recording import SampleOptions
 from studkit.samples import SyncMethod
 from studkit.sources.base import TimeSource
+from studkit.sources.discover import discover
+from studkit.sources.registry import default_profile
 from studkit.splits import DEFAULT_BLOCK, SplitMethod, SplitSettings
 
 
@@ -43,7 +45,17 @@ def _ratios(text: str) -> tuple[float, float, float]:
 @click.option(
     "--version", "version", default="1.0.0", show_default=True, help="Data version (semver)."
 )
-@profile_options
+@click.option(
+    "--profile",
+    "profile_name",
+    default=None,
+    help=(
+        "Built-in profile name or a profile .toml file (default: scitos-g5-24, -4 or -2 for "
+        "UCI .data files by their column count, p3dx for everything else)."
+    ),
+)
+@click.option("--sonar-topic", default=None, help="Sonar topic (default: the profile's).")
+@click.option("--cmd-topic", default=None, help="Command topic (default: the profile's).")
 @click.option(
     "--time-source",
     type=click.Choice([t.value for t in TimeSource]),
@@ -103,7 +115,7 @@ def command(
     output: Path | None,
     name: str,
     version: str,
-    profile_name: str,
+    profile_name: str | None,
     sonar_topic: str | None,
     cmd_topic: str | None,
     time_source: str,
@@ -122,9 +134,11 @@ def command(
     skip_bad: bool,
     release_notes: str,
 ) -> None:
-    """Convert ROS bags (files or folders, searched recursively) into a dataset."""
+    """Convert recordings (ROS bags, legacy STUD CSV, UCI Wall-Following files; files or
+    folders, searched recursively) into a dataset."""
+    chosen = profile_name or default_profile(discover(list(inputs)))
     options = ConvertOptions(
-        profile=resolve_profile(profile_name, sonar_topic, cmd_topic),
+        profile=resolve_profile(chosen, sonar_topic, cmd_topic),
         name=name,
         version=version,
         samples=SampleOptions(

@@ -69,6 +69,11 @@ class Profile:
         return len(self.sensors)
 
     @property
+    def has_topics(self) -> bool:
+        """False for a profile of tabular sources only (no `[topics]` table; topics are "")."""
+        return bool(self.sonar_topic or self.cmd_topic)
+
+    @property
     def lower_bounds(self) -> npt.NDArray[np.float32]:
         """Per-sensor lower bound of a centre distance: range_min along the heading."""
         return np.array([s.centre_distance(s.range_min) for s in self.sensors], dtype=np.float32)
@@ -91,17 +96,18 @@ class Profile:
         labels: dict[str, Any] = {"kind": self.label_kind}
         if self.classes:
             labels["classes"] = list(self.classes)
+        topics = {
+            "sonar": self.sonar_topic,
+            "sonar_type": self.sonar_type,
+            "cmd": self.cmd_topic,
+            "cmd_type": self.cmd_type,
+        }
         return {
             "name": self.name,
             "description": self.description,
             "rate_hz": self.rate_hz,
             "units": dict(self.units),
-            "topics": {
-                "sonar": self.sonar_topic,
-                "sonar_type": self.sonar_type,
-                "cmd": self.cmd_topic,
-                "cmd_type": self.cmd_type,
-            },
+            **({"topics": topics} if self.has_topics else {}),
             "labels": labels,
             "sensors": [
                 {
@@ -130,17 +136,17 @@ class Profile:
             if s.range_min >= s.range_max:
                 msg = f"{origin}: sensor {s.name}: range_min must be below range_max"
                 raise ProfileError(msg)
-        topics = data["topics"]
+        topics = data.get("topics")
         labels = data["labels"]
         return cls(
             name=data["name"],
             description=data.get("description", ""),
             rate_hz=float(data["rate_hz"]),
             sensors=sensors,
-            sonar_topic=topics["sonar"],
-            sonar_type=normalise_msgtype(topics["sonar_type"]),
-            cmd_topic=topics["cmd"],
-            cmd_type=normalise_msgtype(topics["cmd_type"]),
+            sonar_topic=topics["sonar"] if topics else "",
+            sonar_type=normalise_msgtype(topics["sonar_type"]) if topics else "",
+            cmd_topic=topics["cmd"] if topics else "",
+            cmd_type=normalise_msgtype(topics["cmd_type"]) if topics else "",
             label_kind=labels["kind"],
             classes=tuple(labels.get("classes", ())),
             units=dict(data["units"]),

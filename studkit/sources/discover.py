@@ -19,6 +19,8 @@ class ReaderKind(enum.StrEnum):
 
     ROSBAG = "rosbag"
     SIMLOG = "simlog"
+    STUD_CSV = "stud-csv"
+    UCI = "uci"
 
 
 READER_BY_SUFFIX: dict[str, ReaderKind] = {
@@ -26,6 +28,8 @@ READER_BY_SUFFIX: dict[str, ReaderKind] = {
     ".db3": ReaderKind.ROSBAG,
     ".mcap": ReaderKind.ROSBAG,
     ".jsonl": ReaderKind.SIMLOG,
+    ".csv": ReaderKind.STUD_CSV,
+    ".data": ReaderKind.UCI,
 }
 BAG_SUFFIXES = frozenset(s for s, k in READER_BY_SUFFIX.items() if k is ReaderKind.ROSBAG)
 

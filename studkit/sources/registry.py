@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from studkit.errors import RecordingError
+from studkit.errors import RecordingError, UsageError
 from studkit.profiles import Profile
 from studkit.sources.base import Stream, TimeSource
 from studkit.sources.discover import ReaderKind, RecordingInput
 from studkit.sources.rosbag import read_rosbag
+from studkit.sources.stud_csv import read_stud_csv
+from studkit.sources.uci import read_uci, uci_profile_name
 
 ReadFn = Callable[[RecordingInput, Profile, TimeSource, bool], Stream]
 
@@ -27,7 +29,42 @@ def _rosbag(
     )
 
 
-READERS: dict[ReaderKind, ReadFn] = {ReaderKind.ROSBAG: _rosbag}
+def _stud_csv(rec: RecordingInput, profile: Profile, _time: TimeSource, _progress: bool) -> Stream:
+    return read_stud_csv(rec.path, profile, recording=rec.recording, display=rec.display)
+
+
+def _uci(rec: RecordingInput, profile: Profile, _time: TimeSource, _progress: bool) -> Stream:
+    return read_uci(rec.path, profile, recording=rec.recording, display=rec.display)
+
+
+READERS: dict[ReaderKind, ReadFn] = {
+    ReaderKind.ROSBAG: _rosbag,
+    ReaderKind.STUD_CSV: _stud_csv,
+    ReaderKind.UCI: _uci,
+}
+
+DEFAULT_PROFILE = "p3dx"
+PROFILE_CHOOSERS: dict[ReaderKind, Callable[[RecordingInput], str]] = {
+    ReaderKind.UCI: lambda rec: uci_profile_name(rec.path, rec.display),
+}
+"""Kinds whose built-in profile depends on the file (UCI: by its column count)."""
+
+
+def default_profile(recordings: Sequence[RecordingInput]) -> str:
+    """The built-in profile the recordings need when none is given; one for all of them.
+
+    UCI files pick scitos-g5-24, -4 or -2 by their column count; everything else p3dx. Inputs
+    that need different profiles are refused: convert them separately.
+    """
+    chosen: dict[str, RecordingInput] = {}
+    for rec in recordings:
+        chooser = PROFILE_CHOOSERS.get(rec.reader)
+        chosen.setdefault(chooser(rec) if chooser else DEFAULT_PROFILE, rec)
+    if len(chosen) > 1:
+        detail = ", ".join(f"{r.display} needs {name}" for name, r in chosen.items())
+        msg = f"the inputs need different profiles ({detail}); convert them separately"
+        raise UsageError(msg)
+    return next(iter(chosen), DEFAULT_PROFILE)
 
 
 def read_recording(
