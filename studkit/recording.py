@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -36,6 +36,8 @@ class SampleOptions:
     max_gap: float | None = None
     length: int = DEFAULT_LENGTH
     stride: int = 1
+    domain: str | None = None
+    """Override the sources' domain (`real` or `sim`), e.g. for bags written by a simulator."""
 
     def gap_for(self, profile: Profile) -> float:
         return self.max_gap if self.max_gap is not None else default_max_gap(profile.rate_hz)
@@ -122,6 +124,8 @@ def convert_recording(
 
 def from_stream(stream: Stream, profile: Profile, options: SampleOptions) -> RecordingResult:
     """Synchronise, segment and cut an already read stream into instances."""
+    if options.domain is not None:
+        stream = replace(stream, domain=options.domain)
     sync = synchronise(stream, profile, method=options.sync, tolerance=options.tolerance)
     segs = segment_ids(sync.samples, options.gap_for(profile))
     inst = make_instances(sync.samples, segs, length=options.length, stride=options.stride)

@@ -20,6 +20,10 @@ from studkit.sources.base import F32, F64, STATUS_REASON, Reason, ScanStatus, St
 I64 = npt.NDArray[np.int64]
 
 
+CLAMP_SLACK_M = 1e-5
+"""Readings within this of a bound are rounding (float32 of a max-range echo), not clamping."""
+
+
 class SyncMethod(enum.StrEnum):
     NEAREST = "nearest"
     HOLD = "hold"
@@ -119,7 +123,8 @@ def synchronise(
 
     lo, hi = profile.lower_bounds, profile.upper_bounds
     ranges = stream.ranges[keep]
-    low, high = ranges < lo, ranges > hi
+    # Every value is clipped into the bounds; only those beyond float rounding are counted.
+    low, high = ranges < lo - CLAMP_SLACK_M, ranges > hi + CLAMP_SLACK_M
     ranges = np.clip(ranges, lo, hi).astype(np.float32)
     cmd = idx[keep]
     samples = Samples(

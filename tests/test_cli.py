@@ -429,3 +429,13 @@ def test_inspect_bag(corpus: Corpus, bad_inputs: dict[str, tuple[Path, list[str]
     assert "profile: none" in run("inspect", other).stdout
     truncated, words = bad_inputs["truncated.mcap"]
     assert_one_line_error(run("inspect", truncated), truncated, *words)
+
+
+def test_domain_option_tags_a_simulated_bag(corpus: Corpus, tmp_path: Path) -> None:
+    out = tmp_path / "ds"
+    result = run("convert", corpus.items["ros1_pc"].path, "-o", out, "--domain", "sim")
+    assert result.exit_code == 0, result.output
+    meta = json.loads((out / "dataset.json").read_text("utf-8"))
+    assert meta["domain"] == ["sim"]
+    rows = read_rows(out)
+    assert rows.domain and set(rows.domain) == {"sim"}

@@ -39,10 +39,11 @@ def cli() -> None:
 
 
 def _register() -> None:
-    from studkit.cli import compare, convert, export, info, inspect, validate
+    from studkit.cli import compare, convert, export, info, inspect, plot, simulate, validate
 
-    for module in (convert, validate, inspect, info, export, compare):
+    for module in (convert, validate, inspect, info, export, compare, simulate, plot):
         cli.add_command(module.command)
+    cli.add_command(plot.map_command)
 
 
 _register()

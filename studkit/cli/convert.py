@@ -86,6 +86,12 @@ def _ratios(text: str) -> tuple[float, float, float]:
 @click.option("--instance-length", type=int, default=DEFAULT_LENGTH, show_default=True)
 @click.option("--stride", type=int, default=1, show_default=True)
 @click.option(
+    "--domain",
+    type=click.Choice(["real", "sim"]),
+    default=None,
+    help="Tag every instance with this domain (default: real for bags and CSV, sim for simlogs).",
+)
+@click.option(
     "--split",
     "split_method",
     type=click.Choice([m.value for m in SplitMethod]),
@@ -124,6 +130,7 @@ def command(
     max_gap: float | None,
     instance_length: int,
     stride: int,
+    domain: str | None,
     split_method: str,
     seed: int,
     ratios: str,
@@ -148,6 +155,7 @@ def command(
             max_gap=max_gap,
             length=instance_length,
             stride=stride,
+            domain=domain,
         ),
         split=SplitSettings(
             method=SplitMethod(split_method),

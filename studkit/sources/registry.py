@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from studkit.errors import RecordingError, UsageError
 from studkit.profiles import Profile
@@ -12,6 +13,9 @@ from studkit.sources.discover import ReaderKind, RecordingInput
 from studkit.sources.rosbag import read_rosbag
 from studkit.sources.stud_csv import read_stud_csv
 from studkit.sources.uci import read_uci, uci_profile_name
+
+if TYPE_CHECKING:
+    from studkit.sim.simlog import SimRecording
 
 ReadFn = Callable[[RecordingInput, Profile, TimeSource, bool], Stream]
 
@@ -37,15 +41,33 @@ def _uci(rec: RecordingInput, profile: Profile, _time: TimeSource, _progress: bo
     return read_uci(rec.path, profile, recording=rec.recording, display=rec.display)
 
 
+def _read_simlog(rec: RecordingInput, profile: Profile) -> SimRecording:
+    from studkit.sim.simlog import read_simlog  # the simulator is imported only when needed
+
+    return read_simlog(rec.path, profile, recording=rec.recording, display=rec.display)
+
+
+def _simlog(rec: RecordingInput, profile: Profile, _time: TimeSource, _progress: bool) -> Stream:
+    return _read_simlog(rec, profile).stream
+
+
+def _simlog_profile(rec: RecordingInput) -> str:
+    from studkit.sim.simlog import read_simlog_header
+
+    return read_simlog_header(rec.path, display=rec.display)[1].name
+
+
 READERS: dict[ReaderKind, ReadFn] = {
     ReaderKind.ROSBAG: _rosbag,
     ReaderKind.STUD_CSV: _stud_csv,
     ReaderKind.UCI: _uci,
+    ReaderKind.SIMLOG: _simlog,
 }
 
 DEFAULT_PROFILE = "p3dx"
 PROFILE_CHOOSERS: dict[ReaderKind, Callable[[RecordingInput], str]] = {
     ReaderKind.UCI: lambda rec: uci_profile_name(rec.path, rec.display),
+    ReaderKind.SIMLOG: _simlog_profile,
 }
 """Kinds whose built-in profile depends on the file (UCI: by its column count)."""
 
