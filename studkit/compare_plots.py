@@ -8,8 +8,6 @@ the lag in seconds, one curve per dataset. Everything is drawn from the computed
 
 from __future__ import annotations
 
-import os
-import uuid
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -17,39 +15,9 @@ from typing import Any
 import numpy as np
 
 from studkit.compare import SATURATION_FRACTION, DatasetFacts, Histogram, unique_titles
-from studkit.errors import DatasetWriteError, MissingDependencyError
+from studkit.plotting import pyplot, save_png
 
-MATPLOTLIB_HINT = "pip install matplotlib (or install studkit's 'plot' extra)"
 DPI = 110
-
-
-def pyplot() -> Any:
-    """`matplotlib.pyplot` on the Agg backend."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg", force=True)
-        import matplotlib.pyplot as plt
-    except ImportError as err:
-        msg = f"--plots needs matplotlib, which is not installed: {MATPLOTLIB_HINT}"
-        raise MissingDependencyError(msg) from err
-    return plt
-
-
-def _save(fig: Any, path: Path) -> Path:
-    """Write the figure beside `path` and rename it into place; close it."""
-    plt = pyplot()
-    tmp = path.parent / f".{path.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None})
-        tmp.replace(path)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise DatasetWriteError(f"{path}: cannot write the figure ({err.strerror or err})") from err
-    finally:
-        plt.close(fig)
-    return path
 
 
 def _histogram(ax: Any, hist: Histogram, title: str) -> None:
@@ -82,7 +50,7 @@ def plot_labels(datasets: Sequence[DatasetFacts], path: Path) -> Path:
                 ax.axis("off")
     fig.suptitle("Label distribution over distinct samples")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path, dpi=DPI)
 
 
 def plot_ranges(datasets: Sequence[DatasetFacts], path: Path) -> Path:
@@ -106,7 +74,7 @@ def plot_ranges(datasets: Sequence[DatasetFacts], path: Path) -> Path:
             fontsize=9,
         )
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path, dpi=DPI)
 
 
 def plot_autocorrelation(datasets: Sequence[DatasetFacts], path: Path) -> Path:
@@ -121,7 +89,7 @@ def plot_autocorrelation(datasets: Sequence[DatasetFacts], path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path, dpi=DPI)
 
 
 def write_plots(datasets: Sequence[DatasetFacts], folder: Path) -> list[Path]:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import enum
 import os
-import uuid
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +22,8 @@ import numpy.typing as npt
 import pyarrow as pa
 import pyarrow.compute as pc
 
-from studkit.errors import DatasetWriteError, OutputExistsError, UsageError
+from studkit.atomic import staged
+from studkit.errors import OutputExistsError, UsageError
 from studkit.format.metadata import read_metadata
 from studkit.format.rows import read_rows
 from studkit.loader import resolve_dataset
@@ -72,18 +72,9 @@ def csv_chunks(rows: F32) -> Iterator[bytes]:
 
 def _write_atomic(path: Path, chunks: Iterable[bytes]) -> None:
     """Write beside `path`, then rename onto it; nothing is left behind on failure."""
-    tmp = path.parent / f".{path.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tmp.open("wb") as fh:
-            for chunk in chunks:
-                fh.write(chunk)
-        tmp.replace(path)
-    except OSError as err:
-        msg = f"{path}: cannot write ({err.strerror or err})"
-        raise DatasetWriteError(msg) from err
-    finally:
-        tmp.unlink(missing_ok=True)
+    with staged(path) as tmp, tmp.open("wb") as fh:
+        for chunk in chunks:
+            fh.write(chunk)
 
 
 def export_stud_csv(

@@ -185,7 +185,8 @@ def command(datasets: tuple[str, ...], fmt: str, plots: Path | None) -> None:
     """Compare datasets (folders or names) side by side, one column per dataset."""
     found = compare_datasets(list(datasets))
     if plots is not None:
-        from studkit.compare_plots import pyplot, write_plots
+        from studkit.compare_plots import write_plots
+        from studkit.plotting import pyplot
 
         pyplot()
         for path in write_plots(found, plots):

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from studkit.atomic import staged
 from studkit.errors import UsageError
 from studkit.profiles import normalise_msgtype
-from studkit.sim._atomic import staged
 from studkit.sim.run import SimRun
 from studkit.sources.bagwriter import BagFormat, CmdMsg, ScanMsg, write_bag
 

@@ -22,8 +22,8 @@ from studkit.errors import DatasetFormatError, UsageError
 from studkit.format.layout import Layout
 from studkit.format.metadata import read_metadata
 from studkit.loader import resolve_dataset
+from studkit.plotting import pyplot, save_png
 from studkit.profiles import Profile
-from studkit.sim._mpl import pyplot, save_png
 
 __all__ = ["InstanceRows", "PlotView", "plot_instances", "read_instances"]
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from studkit.sim._mpl import pyplot, save_png
+from studkit.plotting import pyplot, save_png
 from studkit.sim.maps import SimMap
 from studkit.sim.simlog import SimlogData
 

@@ -23,9 +23,9 @@ import numpy as np
 import numpy.typing as npt
 
 from studkit._version import __version__
+from studkit.atomic import staged
 from studkit.errors import ProfileError, RecordingError
 from studkit.profiles import Profile
-from studkit.sim._atomic import staged
 from studkit.sim.drivers import Phase
 from studkit.sim.geometry import F64
 from studkit.sources.base import ScanStatus, SourceInfo, Stream

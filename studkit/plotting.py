@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from studkit.atomic import staged
 from studkit.errors import MissingDependencyError
-from studkit.sim._atomic import staged
 
-MATPLOTLIB_HINT = "pip install matplotlib (or install studkit's 'plot' extra)"
+MATPLOTLIB_HINT = "pip install matplotlib (a dependency of studkit)"
 
 
 def pyplot() -> Any:
