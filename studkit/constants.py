@@ -22,3 +22,16 @@ def source_date_epoch() -> int | None:
     """`$SOURCE_DATE_EPOCH` as an int, for reproducible timestamps in dataset.json."""
     env = os.environ.get("SOURCE_DATE_EPOCH")
     return int(env) if env else None
+
+
+DEFAULT_HUB_ENDPOINT = "https://huggingface.co"
+
+
+def hub_endpoint() -> str:
+    """`$HF_ENDPOINT` (as `huggingface_hub` reads it), default the Hugging Face Hub."""
+    return (os.environ.get("HF_ENDPOINT") or DEFAULT_HUB_ENDPOINT).rstrip("/")
+
+
+def hub_token() -> str | None:
+    """`$HF_TOKEN` when set; else None and the client falls back to its stored login."""
+    return os.environ.get("HF_TOKEN") or None

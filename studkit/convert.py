@@ -21,6 +21,7 @@ import numpy as np
 from studkit._version import __version__
 from studkit.card import render_card
 from studkit.constants import SPLITS, studkit_home
+from studkit.diff import check_replacement
 from studkit.errors import (
     DatasetWriteError,
     OutputExistsError,
@@ -55,6 +56,8 @@ class ConvertOptions:
     max_shard_rows: int = DEFAULT_MAX_SHARD_ROWS
     jobs: int = 1
     overwrite: bool = False
+    refresh: bool = False
+    """Replace an existing version only if its instances and fields are unchanged (`--refresh`)."""
     skip_bad: bool = False
     release_notes: str = ""
     progress: bool = False
@@ -326,7 +329,8 @@ def convert(inputs: Sequence[Path], output: Path | None, options: ConvertOptions
         msg = f"--version {options.version!r} is not a semantic version like 1.0.0"
         raise UsageError(msg)
     target = (output or default_output(options.name, options.version)).expanduser()
-    if target.exists() and not options.overwrite:
+    replace = options.overwrite or options.refresh
+    if target.exists() and not replace:
         msg = (
             f"{target}: dataset exists; pass --overwrite to replace it or choose another --version"
         )
@@ -336,7 +340,9 @@ def convert(inputs: Sequence[Path], output: Path | None, options: ConvertOptions
 
     def fill(stage: Path) -> dict[str, Any]:
         meta = write_dataset(stage, options, results, skipped)
-        publish_dir(stage, target, overwrite=options.overwrite)
+        if options.refresh and not options.overwrite and target.exists():
+            check_replacement(target, stage)
+        publish_dir(stage, target, overwrite=replace)
         return meta
 
     try:

@@ -67,3 +67,27 @@ class UsageError(StudkitError, ValueError):
     """Options that contradict each other or are out of range."""
 
     exit_code = 2
+
+
+class VersionConflictError(StudkitError, FileExistsError):
+    """A dataset name and version already exists with other content; the version must change."""
+
+    exit_code = 2
+
+
+class HubError(StudkitError, OSError):
+    """The Hub cannot be reached, refuses the token or has no such repository or revision."""
+
+    exit_code = 2
+
+
+class PublishError(StudkitError, ValueError):
+    """A dataset cannot be published as asked (invalid, bad repo id, tag exists, mismatch)."""
+
+    exit_code = 2
+
+
+class ChecksumError(StudkitError, ValueError):
+    """A downloaded file does not match the dataset's checksums.sha256."""
+
+    exit_code = 2

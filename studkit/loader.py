@@ -47,6 +47,8 @@ I64 = npt.NDArray[np.int64]
 
 TORCH_HINT = "pip install torch==2.13.0 (or install studkit's 'bench' extra)"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_VERSION_GLOB = re.compile(r"^(0|[1-9]\d*)\.(?:(0|[1-9]\d*)\.)?\*$")
+HUB_PREFIX = "hf://"
 _SEMVER = re.compile(r"^(0|[1-9]\d*)\.(0|[1-9]\d*)\.(0|[1-9]\d*)(?:-([0-9A-Za-z.-]+))?$")
 
 
@@ -93,7 +95,12 @@ def _versions(folder: Path) -> list[str]:
 
 
 def _parse_name(text: str) -> tuple[str, str | None] | None:
-    """`name`, `name@1.2.0` or `name/1.2.0` as (name, version); None if it is no such thing."""
+    """`name`, `name@1.2.0`, `name/1.2.0`, `name==1.2.0` or `name==1.*` as (name, version
+    or pattern); None if it is no such thing."""
+    if "==" in text:
+        name, _, pattern = text.partition("==")
+        known = _semver_key(pattern) is not None or _VERSION_GLOB.match(pattern)
+        return (name, pattern) if _NAME.match(name) and known else None
     for sep in ("@", "/"):
         if sep in text:
             name, _, version = text.partition(sep)
@@ -103,12 +110,57 @@ def _parse_name(text: str) -> tuple[str, str | None] | None:
     return (text, None) if _NAME.match(text) else None
 
 
-def resolve_dataset(source: str | os.PathLike[str]) -> Path:
-    """The folder of a dataset given as a folder path or a name under `$STUDKIT_HOME/datasets`.
+def _pick(versions: list[str], wanted: str) -> str | None:
+    """`wanted` itself, or the newest of `versions` matching a pattern like 1.* or 1.2.*."""
+    if not wanted.endswith("*"):
+        return wanted if wanted in versions else None
+    prefix = wanted[:-1]
+    matching = [v for v in versions if v.startswith(prefix) and "-" not in v]
+    return matching[-1] if matching else None
 
-    A bare name takes its newest version by semantic-version order; `name@1.2.0` or `name/1.2.0`
-    picks one. An existing folder always wins over a name.
+
+def _remote(name: str, version: str | None, home: Path, path: Path) -> Path:
+    """A catalogued name that is not local: fetched from its Hub repository, or a clear error."""
+    from studkit.hub.catalogue import repo_for
+
+    repo_id = repo_for(name)
+    hint = "convert one, set STUDKIT_HOME or pass a dataset folder"
+    if repo_id is None or (version is not None and version.endswith("*")):
+        msg = f"no dataset {name!r} under {home} (and no folder {path}); {hint}"
+        raise DatasetNotFoundError(msg)
+    from studkit.errors import HubError
+    from studkit.hub.download import fetch
+
+    try:
+        return fetch(repo_id, f"v{version}" if version else None)
+    except HubError as err:
+        msg = (
+            f"no dataset {name!r} under {home}, and fetching hf://{repo_id} failed ({err}); "
+            f"{hint}, or set HF_ENDPOINT to a reachable Hub"
+        )
+        raise DatasetNotFoundError(msg) from err
+
+
+def _hub(text: str, revision: str | None) -> Path:
+    """`hf://NS/NAME` or `hf://NS/NAME@REV`, downloaded and verified."""
+    from studkit.hub.download import fetch
+
+    repo, _, rev = text.removeprefix(HUB_PREFIX).partition("@")
+    return fetch(repo, rev or revision)
+
+
+def resolve_dataset(source: str | os.PathLike[str], *, revision: str | None = None) -> Path:
+    """The folder of a dataset given as a folder path, a name under `$STUDKIT_HOME/datasets` or
+    a Hub id.
+
+    A bare name takes its newest version by semantic-version order; `name@1.2.0`, `name/1.2.0` or
+    `name==1.2.0` picks one, `name==1.*` the newest 1.x. An existing folder always wins over a
+    name. A catalogued name (`stud`) that is not local is fetched from the Hub. `hf://NS/NAME`
+    (with `revision=`, a tag like v1.0.0, or `hf://NS/NAME@v1.0.0`) is downloaded into the
+    Hugging Face cache and every file checked against checksums.sha256 before use.
     """
+    if isinstance(source, str) and source.startswith(HUB_PREFIX):
+        return _hub(source, revision)
     path = Path(source).expanduser()
     if path.is_dir():
         if not (path / DATASET_JSON).is_file():
@@ -125,14 +177,12 @@ def resolve_dataset(source: str | os.PathLike[str]) -> Path:
     folder = home / name
     versions = _versions(folder) if folder.is_dir() else []
     if not versions:
-        msg = (
-            f"no dataset {name!r} under {home} (and no folder {path}); "
-            "convert one, set STUDKIT_HOME or pass a dataset folder"
-        )
-        raise DatasetNotFoundError(msg)
+        return _remote(name, version, home, path)
     if version is None:
         version = versions[-1]
-    elif version not in versions:
+    elif (picked := _pick(versions, version)) is not None:
+        version = picked
+    else:
         msg = (
             f"no version {version} of dataset {name!r} under {folder}; "
             f"available: {', '.join(versions)}"
@@ -587,18 +637,20 @@ def load(
     size: SizeArg = "auto",
     normalize: Normalize | str | None = None,
     target: Target | str | None = None,
+    revision: str | None = None,
 ) -> StudDataset:
     """Open one split of a dataset as (x, y) pairs in a 1-D / 2-D / 3-D view (SPEC.md section 6).
 
     `source`: a dataset folder, or a name under `$STUDKIT_HOME/datasets` (`stud` takes the newest
-    version, `stud@1.0.0` or `stud/1.0.0` one). `length`: L (default 12; the 3d view reads 3L).
-    `size`: (height, width) of each 2d / 3d channel, `"auto"` = (66, 200) for 2d and 3d and no
-    resize for 1d, None = the raw (L, n). `normalize`: None, `"paper"` ((x - 2.5) / 5) or
-    `"standard"` (the train split's per-sensor mean and std from dataset.json). `target`: None =
-    angular velocity, or the class index for class-labelled data; else `"angular"`, `"linear"`,
-    `"both"` ([linear, angular]) or `"class"`.
+    version, `stud@1.0.0`, `stud/1.0.0` or `stud==1.0.0` one, `stud==1.*` the newest 1.x), or a
+    Hub id `hf://NS/NAME` (`revision`: a tag like `v1.0.0`; or `hf://NS/NAME@v1.0.0`).
+    `length`: L (default 12; the 3d view reads 3L). `size`: (height, width) of each 2d / 3d
+    channel, `"auto"` = (66, 200) for 2d and 3d and no resize for 1d, None = the raw (L, n).
+    `normalize`: None, `"paper"` ((x - 2.5) / 5) or `"standard"` (the train split's per-sensor
+    mean and std from dataset.json). `target`: None = angular velocity, or the class index for
+    class-labelled data; else `"angular"`, `"linear"`, `"both"` ([linear, angular]) or `"class"`.
     """
-    root = resolve_dataset(source)
+    root = resolve_dataset(source, revision=revision)
     meta = read_metadata(root)
     splits = meta["splits"]
     if split not in splits:

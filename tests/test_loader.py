@@ -493,7 +493,9 @@ def test_missing_shard(tmp_path: Path) -> None:
 
 
 def test_torch_missing(toy: Truth, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setitem(sys.modules, "torch", None)
+    for name in [m for m in sys.modules if m == "torch" or m.startswith("torch.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "torch", None)  # as if torch were not installed
     with pytest.raises(MissingDependencyError, match=r"pip install torch==2\.13\.0.*bench"):
         load(toy.root).torch()
 

@@ -20,7 +20,7 @@ import numpy.typing as npt
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from datasets import (
+from dsbuild import (
     LENGTH,
     build_dataset,
     edit_samples,

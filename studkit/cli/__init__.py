@@ -39,11 +39,25 @@ def cli() -> None:
 
 
 def _register() -> None:
-    from studkit.cli import compare, convert, export, info, inspect, plot, simulate, validate
+    from studkit.cli import (
+        bench,
+        compare,
+        convert,
+        diff,
+        export,
+        info,
+        inspect,
+        plot,
+        publish,
+        simulate,
+        validate,
+    )
 
-    for module in (convert, validate, inspect, info, export, compare, simulate, plot):
+    modules = (convert, validate, inspect, info, export, compare, simulate, plot, diff, publish)
+    for module in modules:
         cli.add_command(module.command)
     cli.add_command(plot.map_command)
+    cli.add_command(bench.command)
 
 
 _register()

@@ -113,6 +113,14 @@ def _ratios(text: str) -> tuple[float, float, float]:
 )
 @click.option("--overwrite", is_flag=True, help="Replace an existing dataset version.")
 @click.option(
+    "--refresh",
+    is_flag=True,
+    help=(
+        "Replace an existing version only if its instances and fields are unchanged (new card, "
+        "metadata or shard layout); refused when the data differs: give a new --version."
+    ),
+)
+@click.option(
     "--skip-bad", is_flag=True, help="List bad recordings in the report and convert the rest."
 )
 @click.option("--release-notes", default="", help="What changed in this version.")
@@ -138,6 +146,7 @@ def command(
     max_shard_rows: int,
     jobs: int,
     overwrite: bool,
+    refresh: bool,
     skip_bad: bool,
     release_notes: str,
 ) -> None:
@@ -166,6 +175,7 @@ def command(
         max_shard_rows=max_shard_rows,
         jobs=jobs,
         overwrite=overwrite,
+        refresh=refresh,
         skip_bad=skip_bad,
         release_notes=release_notes,
         progress=sys.stderr.isatty(),

@@ -1,0 +1,1 @@
+"""Text templates shipped with studkit (the dataset card), read with importlib.resources."""
