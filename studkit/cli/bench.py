@@ -207,3 +207,48 @@ def select_command(
         f"L* = {best} ({kept} of {len(data.folds)} train instances in {folds} folds) -> "
         f"{output}/select.md, select.json, fig7.png"
     )
+
+
+@command.command("drive")
+@click.argument("model", type=click.Path(path_type=Path, file_okay=False))
+@click.option("--map", "map_name", default="corridor", show_default=True, help="Map name or file.")
+@click.option("--minutes", type=float, default=5.0, show_default=True, help="Per seed.")
+@click.option("--seeds", type=int, default=3, show_default=True, help="Runs: seeds 0..K-1.")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
+@click.option(
+    "--plot",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=None,
+    help="Folder for each driver's seed-0 run: its simlog and its path on the map (PNG).",
+)
+def drive_command(
+    model: Path, map_name: str, minutes: float, seeds: int, as_json: bool, plot: Path | None
+) -> None:
+    """Closed loop: MODEL (a `bench train -o` folder) drives the simulator, against the expert."""
+    from studkit.bench.drive import constant_policy, drive, load_policy, scores_json, scores_table
+    from studkit.profiles import load_profile
+    from studkit.sim import load_map
+    from studkit.sim.plot_map import plot_map
+    from studkit.sim.run import SimRun
+    from studkit.sim.simlog import read_simlog_data, write_simlog
+
+    if seeds < 1:
+        raise UsageError("--seeds must be at least 1")
+    name, policy = load_policy(model)
+    sim_map = load_map(map_name)
+    profile = load_profile("p3dx")
+    seed0: dict[str, SimRun] = {}
+
+    def keep(driver: str, seed: int, run: SimRun) -> None:
+        if seed == 0:
+            seed0[driver] = run
+
+    drivers = {name: policy, "expert": None, "constant-0": constant_policy}
+    scores = drive(sim_map, profile, drivers, minutes=minutes, seeds=range(seeds), on_run=keep)
+    click.echo(scores_json(scores) if as_json else scores_table(scores))
+    if plot is not None:
+        for driver, run in seed0.items():
+            stem = plot / f"drive-{driver.replace(':', '_').replace('/', '_')}"
+            log = write_simlog(run, stem.with_suffix(".jsonl"))
+            png = plot_map(sim_map, stem.with_suffix(".png"), log=read_simlog_data(log))
+            click.echo(f"wrote {log} and {png}", err=True)

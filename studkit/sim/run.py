@@ -13,6 +13,8 @@ turning pedestrians on does not change the noise. Same seed and options, same ar
 from __future__ import annotations
 
 import math
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -44,6 +46,11 @@ CLOSE_CELL_M = 0.25
 NOISE_BLOCK = 1024
 
 
+Policy = Callable[[F64], float]
+POLICY_HISTORY = 48
+"""Readings a policy sees: a DST instance's length (fewer at the start of a segment)."""
+
+
 @dataclass(frozen=True)
 class SimOptions:
     """Everything a run depends on besides the map and the profile."""
@@ -61,6 +68,10 @@ class SimOptions:
     start: tuple[float, float, float] | None = None
     """Start pose (x, y, theta); default the map's RobotHome, else the route's start."""
     robot: RobotModel = P3DX
+    policy: Policy | None = field(default=None, compare=False)
+    """A learned driver: the segment's last POLICY_HISTORY centre-distance readings (oldest
+    first, (k, n)) -> angular velocity, driven at `speed`. The expert still resets after a
+    collision; the simlog header does not record it."""
 
     def __post_init__(self) -> None:
         if self.minutes is None:
@@ -300,6 +311,8 @@ class _Simulator:
         collided = False
         ped_r = crowd.radius if crowd is not None else 0.0
         ped_reach = sonar.reach + ped_r
+        history: deque[F64] = deque(maxlen=POLICY_HISTORY)
+        limit = ExpertSettings().max_angular
         for k in range(n_ticks):
             if log is not None:
                 tk = float(log.t[k])
@@ -316,6 +329,7 @@ class _Simulator:
                     expert.reset(x, y, th)
                     clock += gap_ticks
                     segment += 1
+                    history.clear()
                 tk = clock / rate
             collided = False
             ped_xy = crowd.near(x, y, ped_reach) if crowd is not None else None
@@ -326,7 +340,12 @@ class _Simulator:
             pose[k, 1] = y
             pose[k, 2] = th
             seg[k] = segment
-            if expert is not None:
+            if opts.policy is not None:
+                history.append(sonar.centre_distances(r_out[k : k + 1])[0])
+                v = opts.speed
+                w = min(limit, max(-limit, float(opts.policy(np.stack(history)))))
+                step_dt = dt
+            elif expert is not None:
                 v, w, ph = expert.command(x, y, th)
                 phase[k] = ph
                 step_dt = dt
