@@ -140,6 +140,7 @@ def scores_table(scores: Sequence[DriveScore]) -> str:
         "| driver | minutes | distance (m) | collisions | per km | m before first | scenes "
         "| mean abs dangular |\n|---|---|---|---|---|---|---|---|\n"
     )
+
     def first(s: DriveScore) -> str:
         d = s.distance_before_first_collision_m
         return "no collision" if d is None else f"{d:.1f}"
