@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import resource
 import subprocess
 import sys
@@ -27,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from machine import cpu_model
 
 from studkit.convert import ConvertOptions, write_dataset
 from studkit.instances import make_instances, segment_ids
@@ -195,16 +195,6 @@ def measure(root: Path, batch_size: int, repeats: int) -> dict[str, Any]:
             }
         )
     return {"rows": rows, "rss_after_imports": start_rss, "peak_rss_loader": peak_loader}
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def report(meta: dict[str, Any], result: dict[str, Any], build_s: float, batch_size: int) -> bool:

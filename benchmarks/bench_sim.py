@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from machine import cpu_model
 
 from studkit.profiles import load_profile
 from studkit.sim.geometry import WallGrid, WallSet
@@ -32,16 +33,6 @@ from studkit.sim.sonar import SonarArray
 
 TARGET_TICKS_PER_S = 5_000
 HOUR_TICKS = 36_000
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def timed_run(minutes: float, *, pedestrians: int, seed: int) -> dict[str, Any]:
