@@ -11,7 +11,7 @@ import os
 import shutil
 import uuid
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -266,17 +266,22 @@ def write_dataset(
 ) -> dict[str, Any]:
     """Split and write every file of a dataset under `root` (an empty staging folder)."""
     labels = assign_splits([r.instances for r in results], options.split)
-    splits: dict[str, list[dict[str, Any]]] = {}
-    for code, split in enumerate(SPLITS):
+    spec = shard_spec(options, results)
+
+    def write(code: int) -> list[dict[str, Any]]:
         pieces = [
             Piece(res, np.flatnonzero(lab == code).astype(np.int64))
             for res, lab in zip(results, labels, strict=True)
         ]
         pieces = [pc for pc in pieces if pc.positions.size]
-        shards = write_split(
-            root, split, pieces, spec=shard_spec(options, results), max_rows=options.max_shard_rows
-        )
-        splits[split] = [s.to_dict() for s in shards]
+        shards = write_split(root, SPLITS[code], pieces, spec=spec, max_rows=options.max_shard_rows)
+        return [s.to_dict() for s in shards]
+
+    # The splits are written side by side (pyarrow encodes without the GIL); each file is still
+    # written by one thread, in order, so the bytes do not depend on the threading.
+    with ThreadPoolExecutor(max_workers=len(SPLITS)) as pool:
+        written = list(pool.map(write, range(len(SPLITS))))
+    splits = dict(zip(SPLITS, written, strict=True))
     meta = build_metadata(options, results, labels, splits)
     layout = Layout(root)
     report = {
