@@ -391,14 +391,42 @@ class StudDataset:
             out.extend(shard.ids)
         return out
 
-    def torch(self) -> Any:
-        """This split as a `torch.utils.data.Dataset` of (x, y) tensors (torch imported lazily)."""
+    def torch(
+        self,
+        *,
+        shuffle: bool | None = None,
+        seed: int | None = None,
+        rank: int | None = None,
+        world_size: int | None = None,
+        buffer: int | None = None,
+    ) -> Any:
+        """This split as a torch Dataset of (x, y) tensors (torch imported lazily).
+
+        With no arguments: a map-style `torch.utils.data.Dataset` (shuffle with the DataLoader's
+        sampler). With any argument: a sharded `IterableDataset` (:mod:`studkit.parallel`) where
+        each DataLoader worker of each rank reads its own shards, so every instance is read once
+        per epoch; `shuffle` (default True) shuffles shards and rows seeded by `seed` (default 0)
+        and the epoch, and mixes within `buffer` instances (default 4096); `rank` / `world_size`
+        default to torch.distributed's. Call its `set_epoch(epoch)` before each epoch.
+        """
         try:
             importlib.import_module("torch.utils.data")
         except ImportError as err:
             msg = f"StudDataset.torch() needs PyTorch, which is not installed: {TORCH_HINT}"
             raise MissingDependencyError(msg) from err
-        return _torch_class()(self)
+        asked = (shuffle, seed, rank, world_size, buffer)
+        if all(v is None for v in asked):
+            return _torch_class()(self)
+        from studkit.parallel import iterable_class
+
+        return iterable_class()(
+            self,
+            shuffle=True if shuffle is None else shuffle,
+            seed=0 if seed is None else seed,
+            rank=rank,
+            world_size=world_size,
+            buffer=buffer,
+        )
 
     # -- internals
 

@@ -1,0 +1,210 @@
+"""Parallel reading: the shard planner alone, then the torch IterableDataset with real workers."""
+
+from __future__ import annotations
+
+import itertools
+import pickle
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from test_loader import Truth, write_dataset
+
+from studkit.errors import UsageError
+from studkit.loader import load
+from studkit.parallel import shard_plan, window_shuffle
+
+SIZES = [[], [0], [1], [7], [5, 0, 3], [100, 1, 37, 64], [10] * 9, [3, 200], [4096, 4096, 17]]
+
+
+def _all_readers(
+    sizes: list[int], world_size: int, num_workers: int, **kw: Any
+) -> list[list[tuple[int, int]]]:
+    """(shard, row) pairs of every reader, in reading order."""
+    out = []
+    for rank, worker in itertools.product(range(world_size), range(num_workers)):
+        plan = shard_plan(
+            sizes, rank=rank, world_size=world_size, worker=worker, num_workers=num_workers, **kw
+        )
+        out.append([(s, int(r)) for s, rows in plan for r in rows])
+    return out
+
+
+@pytest.mark.parametrize("sizes", SIZES)
+@pytest.mark.parametrize(("world_size", "num_workers"), [(1, 1), (1, 2), (2, 1), (2, 3), (4, 4)])
+@pytest.mark.parametrize("shuffle", [False, True])
+def test_plan_covers_every_row_once(
+    sizes: list[int], world_size: int, num_workers: int, shuffle: bool
+) -> None:
+    readers = _all_readers(sizes, world_size, num_workers, epoch=3, seed=11, shuffle=shuffle)
+    got = sorted(p for reader in readers for p in reader)
+    assert got == [(s, r) for s, n in enumerate(sizes) for r in range(n)]
+    again = _all_readers(sizes, world_size, num_workers, epoch=3, seed=11, shuffle=shuffle)
+    assert again == readers  # deterministic: every rank computes the same plan
+    counts = [len(r) for r in readers]
+    if sum(sizes) >= world_size * num_workers and len(sizes) < world_size * num_workers:
+        assert min(counts) > 0  # fewer shards than readers: blocks keep every reader busy
+    if not shuffle:
+        for reader in readers:
+            assert all(a < b for a, b in itertools.pairwise(reader))  # shard order, row order
+
+
+def test_plan_balance_and_blocks() -> None:
+    # one shard of 1000 rows over 2 ranks x 2 workers: four contiguous blocks of 250
+    plans = [
+        shard_plan([1000], rank=r, world_size=2, worker=w, num_workers=2, shuffle=False)
+        for r in range(2)
+        for w in range(2)
+    ]
+    assert [len(p) for p in plans] == [1, 1, 1, 1]
+    blocks = sorted((int(p[0][1][0]), p[0][1].size) for p in plans)
+    assert blocks == [(0, 250), (250, 250), (500, 250), (750, 250)]
+    # whole shards when there are enough: a reader's rows never split a shard
+    sizes = [300, 200, 100, 100, 100, 50]
+    for seed in range(5):
+        plans = [shard_plan(sizes, rank=r, world_size=3, seed=seed) for r in range(3)]
+        assert sorted(s for p in plans for s, _ in p) == list(range(6))
+        for p in plans:
+            assert all(rows.size == sizes[s] for s, rows in p)
+        loads = [sum(rows.size for _, rows in p) for p in plans]
+        assert max(loads) - min(loads) <= max(sizes)
+
+
+def test_plan_shuffles_by_seed_and_epoch() -> None:
+    sizes = [50] * 12
+    kw: dict[str, Any] = {"rank": 1, "world_size": 2, "worker": 0, "num_workers": 2}
+
+    def order(**more: Any) -> list[int]:
+        return [int(sh * 1000 + r) for sh, rows in shard_plan(sizes, **kw, **more) for r in rows]
+
+    assert order(epoch=0, seed=5) == order(epoch=0, seed=5)
+    epochs = {tuple(order(epoch=e, seed=5)) for e in range(6)}
+    assert len(epochs) == 6  # every epoch a different order
+    assert order(epoch=0, seed=5) != order(epoch=0, seed=6)
+    first = shard_plan(sizes, **kw, epoch=0, seed=5)
+    assert any(not np.array_equal(rows, np.sort(rows)) for _, rows in first)  # rows permuted too
+    # unshuffled plans ignore seed and epoch
+    assert order(epoch=0, seed=5, shuffle=False) == order(epoch=4, seed=9, shuffle=False)
+
+
+def test_window_shuffle() -> None:
+    idx = np.arange(1000, dtype=np.int64)
+    out = window_shuffle(idx, 64, np.random.default_rng(0))
+    assert sorted(out.tolist()) == idx.tolist() and not np.array_equal(out, idx)
+    for a in range(0, 1000, 64):  # each window keeps its own entries
+        assert sorted(out[a : a + 64].tolist()) == idx[a : a + 64].tolist()
+    same = window_shuffle(idx, 64, np.random.default_rng(0))
+    assert np.array_equal(out, same)
+    assert np.array_equal(window_shuffle(idx, 1, np.random.default_rng(0)), idx)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"rank": 2, "world_size": 2},
+        {"rank": -1, "world_size": 2},
+        {"world_size": 0},
+        {"worker": 2, "num_workers": 2},
+        {"num_workers": 0},
+        {"epoch": -1},
+        {"rank": True, "world_size": 2},
+    ],
+)
+def test_plan_refuses_bad_arguments(kw: dict[str, Any]) -> None:
+    with pytest.raises(UsageError):
+        shard_plan([10, 10], **kw)
+    with pytest.raises(UsageError, match="shard size"):
+        shard_plan([10, -1])
+
+
+# --------------------------------------------------------------------------- with torch
+
+
+@pytest.fixture(scope="module")
+def sharded(tmp_path_factory: pytest.TempPathFactory) -> Truth:
+    """537 train instances in six shards of up to 100 rows (row groups of 64)."""
+    root = tmp_path_factory.mktemp("parallel") / "ds"
+    return write_dataset(root, rows={"train": 537, "validation": 20, "test": 20}, shard_rows=100)
+
+
+def _read(tds: Any, torch: Any, num_workers: int) -> tuple[list[int], Any, Any]:
+    loader = torch.utils.data.DataLoader(tds, batch_size=32, num_workers=num_workers)
+    xs, ys = [], []
+    for xb, yb in loader:  # copied out of the workers' shared memory at once
+        xs.append(xb.numpy().copy())
+        ys.append(yb.numpy().copy())
+        del xb, yb
+    del loader
+    # drop the weak references to the workers' (now freed) shared memory at once, not at exit
+    torch.multiprocessing.reductions.shared_cache.free_dead_references()
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    g = (x[:, 0] // 10000).astype(np.int64).tolist()  # ranges encode the instance number
+    return g, x, y
+
+
+def test_workers_and_ranks_read_every_instance_once(sharded: Truth) -> None:
+    torch = pytest.importorskip("torch")
+    ds = load(sharded.root, view="1d")
+    ids = ds.instance_ids
+    want_x, want_y = ds.arrays()
+    g_to_index = {int(g): i for i, g in enumerate(sharded.g["train"])}
+    seen: list[int] = []
+    orders = []
+    for rank in range(2):
+        tds = ds.torch(shuffle=True, seed=3, rank=rank, world_size=2, buffer=50)
+        assert isinstance(tds, torch.utils.data.IterableDataset)
+        g, x, y = _read(tds, torch, num_workers=2)
+        index = [g_to_index[v] for v in g]
+        seen.extend(index)
+        orders.append(index)
+        np.testing.assert_array_equal(x, want_x[index])  # same x as the map-style dataset
+        np.testing.assert_array_equal(y, want_y[index])
+        assert [ids[i] for i in index] == [sharded.instance_id(v) for v in g]
+    assert sorted(seen) == list(range(len(ds)))  # every instance exactly once
+    assert all(o != sorted(o) for o in orders)  # shuffled
+    mapped = ds.torch()
+    i = orders[0][0]
+    np.testing.assert_array_equal(mapped[i][0].numpy(), want_x[i])
+
+
+def test_set_epoch_reshuffles(sharded: Truth) -> None:
+    torch = pytest.importorskip("torch")
+    ds = load(sharded.root, view="1d")
+    tds = ds.torch(seed=1, rank=0, world_size=1)
+    first, _, _ = _read(tds, torch, num_workers=0)
+    again, _, _ = _read(tds, torch, num_workers=0)
+    assert first == again and sorted(first) == sharded.g["train"].tolist()
+    tds.set_epoch(1)
+    second, _, y = _read(tds, torch, num_workers=2)
+    assert second != first and sorted(second) == sharded.g["train"].tolist()
+    assert len(tds) == len(ds)
+    want = [sharded.angular(v, 47) for v in second]
+    np.testing.assert_array_equal(y, np.asarray(want, np.float32))
+
+
+def test_in_order_and_pickled(sharded: Truth) -> None:
+    torch = pytest.importorskip("torch")
+    ds = load(sharded.root, view="1d")
+    tds = ds.torch(shuffle=False, rank=0, world_size=1)
+    g, _, _ = _read(tds, torch, num_workers=0)
+    assert g == sharded.g["train"].tolist()
+    again = pickle.loads(pickle.dumps(tds))  # what spawned DataLoader workers receive
+    assert type(again).__name__ == "TorchStudIterable"
+    assert _read(again, torch, num_workers=0)[0] == g
+    assert type(ds.torch()).__name__ == "TorchStudDataset"  # map-style stays the default
+    with pytest.raises(UsageError, match="both rank and world_size"):
+        ds.torch(rank=0)
+
+
+def test_one_shard_across_ranks(tmp_path: Path) -> None:
+    """Fewer shards than readers: blocks of one shard, still each instance once."""
+    torch = pytest.importorskip("torch")
+    truth = write_dataset(tmp_path / "ds", rows={"train": 90}, shard_rows=1000)
+    ds = load(truth.root, view="1d")
+    seen: list[int] = []
+    for rank in range(2):
+        g, _, _ = _read(ds.torch(seed=4, rank=rank, world_size=2), torch, num_workers=2)
+        assert g
+        seen.extend(g)
+    assert sorted(seen) == truth.g["train"].tolist()
