@@ -33,7 +33,8 @@ from studkit.profiles import Profile
 from studkit.sources import Stream, TimeSource, discover, read_rosbag
 from studkit.sources.bagwriter import BagFormat
 from studkit.sources.base import ScanStatus
-from studkit.sources.rosbag import _fast_read, bag_kind, default_typestore, inspect_bag
+from studkit.sources.bulk import fast_read
+from studkit.sources.rosbag import bag_kind, default_typestore, inspect_bag
 
 NAMES = [plan[0] for plan in CORPUS_PLAN]
 STATUS = {"point_count": ScanStatus.POINT_COUNT, "non_finite": ScanStatus.NON_FINITE}
@@ -250,7 +251,7 @@ def _slow(reader: AnyReader, groups: list[list[Connection]]) -> list[tuple[list[
 def _assert_fast_equals_slow(path: Path, *, fast_expected: bool = True) -> None:
     with AnyReader([path], default_typestore=default_typestore(path)) as reader:
         groups = _groups(reader)
-        fast = _fast_read(reader, groups)
+        fast = fast_read(reader, groups)
         slow = _slow(reader, groups)
     if not fast_expected:
         assert fast is None
@@ -339,7 +340,7 @@ def test_bulk_reader_follows_rosbags_connection_matching(corpus: Corpus, tmp_pat
     _set_qos(folder)
     with AnyReader([folder]) as reader:
         groups = _groups(reader)
-        fast = _fast_read(reader, groups)
+        fast = fast_read(reader, groups)
         assert fast is not None
         assert fast == [([], []), ([], [])] == _slow(reader, groups)
 
