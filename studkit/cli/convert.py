@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from studkit.cli.options import resolve_profile
+from studkit.cli.options import auto_profile_options, resolve_profile
 from studkit.convert import ConvertOptions, convert
 from studkit.errors import UsageError
 from studkit.format.shards import DEFAULT_MAX_SHARD_ROWS
@@ -45,17 +45,7 @@ def _ratios(text: str) -> tuple[float, float, float]:
 @click.option(
     "--version", "version", default="1.0.0", show_default=True, help="Data version (semver)."
 )
-@click.option(
-    "--profile",
-    "profile_name",
-    default=None,
-    help=(
-        "Built-in profile name or a profile .toml file (default: scitos-g5-24, -4 or -2 for "
-        "UCI .data files by their column count, p3dx for everything else)."
-    ),
-)
-@click.option("--sonar-topic", default=None, help="Sonar topic (default: the profile's).")
-@click.option("--cmd-topic", default=None, help="Command topic (default: the profile's).")
+@auto_profile_options
 @click.option(
     "--time-source",
     type=click.Choice([t.value for t in TimeSource]),

@@ -12,17 +12,37 @@ from studkit.profiles import Profile, load_profile
 F = Callable[..., Any]
 
 
-def profile_options(f: F) -> F:
-    """--profile, --sonar-topic, --cmd-topic."""
-    f = click.option("--cmd-topic", default=None, help="Command topic (default: the profile's).")(f)
-    f = click.option("--sonar-topic", default=None, help="Sonar topic (default: the profile's).")(f)
-    return click.option(
-        "--profile",
-        "profile_name",
-        default="p3dx",
-        show_default=True,
-        help="Built-in profile name or a profile .toml file.",
-    )(f)
+PROFILE_HELP = "Built-in profile name or a profile .toml file."
+AUTO_PROFILE_HELP = (
+    f"{PROFILE_HELP[:-1]} (default: scitos-g5-24, -4 or -2 for UCI .data files by their column "
+    "count, the simulated profile for simulator logs, p3dx for everything else)."
+)
+
+
+def _profile_options(default: str | None) -> Callable[[F], F]:
+    def decorate(f: F) -> F:
+        f = click.option(
+            "--cmd-topic", default=None, help="Command topic (default: the profile's)."
+        )(f)
+        f = click.option(
+            "--sonar-topic", default=None, help="Sonar topic (default: the profile's)."
+        )(f)
+        return click.option(
+            "--profile",
+            "profile_name",
+            default=default,
+            show_default=default is not None,
+            help=PROFILE_HELP if default is not None else AUTO_PROFILE_HELP,
+        )(f)
+
+    return decorate
+
+
+profile_options = _profile_options("p3dx")
+"""--profile (default p3dx), --sonar-topic, --cmd-topic."""
+
+auto_profile_options = _profile_options(None)
+"""--profile (default: chosen from the inputs), --sonar-topic, --cmd-topic."""
 
 
 def resolve_profile(name: str, sonar_topic: str | None, cmd_topic: str | None) -> Profile:
