@@ -91,3 +91,15 @@ class ChecksumError(StudkitError, ValueError):
     """A downloaded file does not match the dataset's checksums.sha256."""
 
     exit_code = 2
+
+
+class StorageError(StudkitError, OSError):
+    """An object store or URL cannot be used: unreachable, no credentials, not a dataset."""
+
+    exit_code = 2
+
+
+class ExecutorError(StudkitError, RuntimeError):
+    """The chosen executor (a Ray cluster) cannot be reached or started."""
+
+    exit_code = 2

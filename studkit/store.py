@@ -1,0 +1,185 @@
+"""Where a dataset or a recording lives when it is not a local path: an fsspec URL.
+
+`s3://bucket/stud/1.0.0`, `file:///data/stud/1.0.0`, `hf://datasets/NS/NAME@v1.0.0`, or any other
+protocol fsspec knows. This module is the one place that turns a URL into a filesystem and a path
+(:func:`locate`) and the object stores' exceptions into one line each (:func:`storage_errors`):
+an unreachable endpoint, missing or refused credentials, a missing bucket. fsspec and the
+protocol's package (s3fs for s3://, huggingface_hub for hf://) are the `remote` extra.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from studkit.errors import MissingDependencyError, StorageError, StudkitError
+
+__all__ = ["Location", "is_url", "locate", "storage_errors"]
+
+_SCHEME = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]*)://")
+REMOTE_HINT = "pip install 'studkit[remote]'"
+_PACKAGES = {"s3": "s3fs", "s3a": "s3fs", "gs": "gcsfs", "gcs": "gcsfs", "az": "adlfs"}
+
+# Names of the exception classes (botocore, aiohttp, huggingface_hub) that say what went wrong;
+# matched by name so that none of those packages is imported here.
+_NO_CREDENTIALS = {"NoCredentialsError", "PartialCredentialsError", "CredentialRetrievalError"}
+_REFUSED = {"InvalidAccessKeyId", "SignatureDoesNotMatch", "AccessDenied", "ExpiredToken"}
+_UNREACHABLE = {
+    "EndpointConnectionError",
+    "ConnectTimeoutError",
+    "ClientConnectorError",
+    "ServerDisconnectedError",
+    "ConnectionError",
+    "ConnectionRefusedError",
+}
+_NO_BUCKET = {"NoSuchBucket"}
+
+
+def scheme(text: str) -> str | None:
+    """The URL scheme of `text` (`s3`, `file`, `hf`), None for a plain path."""
+    m = _SCHEME.match(text)
+    return m[1].lower() if m else None
+
+
+def is_url(text: object) -> bool:
+    """True for a string with a `scheme://` prefix (a Path object never is one)."""
+    return isinstance(text, str) and scheme(text) is not None
+
+
+@dataclass(frozen=True)
+class Location:
+    """A folder or file behind an fsspec filesystem: `url` for messages, `path` for `fs`."""
+
+    url: str
+    fs: Any
+    path: str
+
+    def child(self, rel: str) -> Location:
+        """The location `rel` (a /-separated relative path) below this one."""
+        rel = rel.strip("/")
+        return Location(f"{self.url.rstrip('/')}/{rel}", self.fs, f"{self.path.rstrip('/')}/{rel}")
+
+    @property
+    def local_path(self) -> Path | None:
+        """The local path when the filesystem is the local disk (read those memory-mapped)."""
+        protocol = self.fs.protocol
+        protocols = (protocol,) if isinstance(protocol, str) else tuple(protocol)
+        return Path(self.path) if "file" in protocols or "local" in protocols else None
+
+    def exists(self) -> bool:
+        with storage_errors(self.url):
+            return bool(self.fs.exists(self.path))
+
+    def is_file(self) -> bool:
+        with storage_errors(self.url):
+            return bool(self.fs.isfile(self.path))
+
+    def read_bytes(self) -> bytes:
+        with storage_errors(self.url):
+            return bytes(self.fs.cat_file(self.path))
+
+    def read_text(self) -> str:
+        return self.read_bytes().decode("utf-8")
+
+    def size(self) -> int:
+        with storage_errors(self.url):
+            return int(self.fs.size(self.path))
+
+    def open(self, mode: str = "rb", **kwargs: Any) -> IO[bytes]:
+        """A file object; for reading, seekable with ranged reads (what pyarrow needs)."""
+        with storage_errors(self.url):
+            return self.fs.open(self.path, mode, **kwargs)  # type: ignore[no-any-return]
+
+    def files(self) -> list[str]:
+        """Every file below this folder, as /-separated paths relative to it, sorted."""
+        with storage_errors(self.url):
+            found = self.fs.find(self.path)
+        root = self.path.rstrip("/") + "/"
+        return sorted(str(p)[len(root) :] for p in found if str(p).startswith(root))
+
+
+def locate(url: str, **storage_options: Any) -> Location:
+    """The filesystem and path of an fsspec URL; a missing protocol package is one clear line.
+
+    Credentials and endpoints come from the protocol's usual configuration (for s3://:
+    AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY / AWS_ENDPOINT_URL or ~/.aws); `storage_options`
+    are passed to the filesystem as they are.
+    """
+    try:
+        import fsspec.core
+    except ImportError as err:
+        msg = f"{url}: reading or writing URLs needs fsspec, which is not installed: {REMOTE_HINT}"
+        raise MissingDependencyError(msg) from err
+    proto = scheme(url) or "file"
+    try:
+        fs, path = fsspec.core.url_to_fs(url, **storage_options)
+    except ImportError as err:
+        package = _PACKAGES.get(proto, f"the fsspec implementation for {proto}://")
+        msg = f"{url}: {proto}:// URLs need {package}, which is not installed: {REMOTE_HINT}"
+        raise MissingDependencyError(msg) from err
+    except ValueError as err:
+        if "Protocol not known" in str(err):
+            msg = f"{url}: unknown URL scheme {proto}://; use a local path, s3://, file:// or hf://"
+            raise StorageError(msg) from err
+        raise StorageError(f"{url}: not a usable URL ({err})") from err
+    return Location(url.rstrip("/"), fs, str(path).rstrip("/") or str(path))
+
+
+def _chain(err: BaseException) -> Iterator[BaseException]:
+    seen: set[int] = set()
+    cur: BaseException | None = err
+    while cur is not None and id(cur) not in seen:
+        seen.add(id(cur))
+        yield cur
+        cur = cur.__cause__ or cur.__context__
+
+
+def _code(err: BaseException) -> str:
+    response = getattr(err, "response", None)
+    if isinstance(response, dict):
+        return str(response.get("Error", {}).get("Code", ""))
+    return ""
+
+
+def describe(err: BaseException, url: str) -> str | None:
+    """One line for a storage failure, or None when `err` is not one studkit recognises."""
+    names = {type(e).__name__ for e in _chain(err)} | {_code(e) for e in _chain(err)}
+    text = " ".join(str(e) for e in _chain(err))
+    if names & _NO_CREDENTIALS:
+        return (
+            f"{url}: no credentials for the object store; set AWS_ACCESS_KEY_ID and "
+            "AWS_SECRET_ACCESS_KEY (or AWS_PROFILE) and try again"
+        )
+    if names & _REFUSED or any(code in text for code in _REFUSED):
+        return f"{url}: the object store refused the credentials ({_first_line(err)})"
+    if names & _UNREACHABLE or "Could not connect" in text:
+        return (
+            f"{url}: cannot reach the storage endpoint ({_first_line(err)}); check the address "
+            "(AWS_ENDPOINT_URL for S3-compatible stores) and that it is running"
+        )
+    if names & _NO_BUCKET or "NoSuchBucket" in text:
+        return f"{url}: no such bucket; create it or check the URL"
+    return None
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return text[0] if text else type(err).__name__
+
+
+@contextmanager
+def storage_errors(url: str) -> Iterator[None]:
+    """Turn the object stores' connection and credential errors into one StorageError line."""
+    try:
+        yield
+    except StudkitError:
+        raise
+    except Exception as err:
+        line = describe(err, url)
+        if line is None:
+            raise
+        raise StorageError(line) from err
