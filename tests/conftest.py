@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 from groundtruth import CORPUS_BLOCK_SIZE, Corpus, build_corpus
+from s3server import _moto_server, s3_endpoint  # noqa: F401  (fixtures for every module)
 
 from studkit.convert import ConvertOptions, ConvertResult, convert
 from studkit.profiles import Profile, load_profile
