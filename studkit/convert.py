@@ -1,7 +1,9 @@
 """Recordings in, one dataset version out: discover, convert each recording, split, write.
 
 Each recording converts independently (`studkit.recording.convert_recording`), in parallel
-processes with `jobs > 1`. The dataset is staged beside the target and renamed into place, so it
+processes with `jobs > 1` or as Ray tasks with `executor="ray"` (`studkit.executors`); only the
+per-recording results come back, and the dataset is written here the same way whichever
+executor made them. The dataset is staged beside the target and renamed into place, so it
 appears whole or not at all.
 """
 
@@ -9,9 +11,10 @@ from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 import uuid
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,6 +32,7 @@ from studkit.errors import (
     StudkitError,
     UsageError,
 )
+from studkit.executors import Executor, TaskFailure, run_map
 from studkit.format.checksums import write_checksums
 from studkit.format.layout import Layout
 from studkit.format.metadata import created_timestamp, dump_json, format_block
@@ -36,10 +40,13 @@ from studkit.format.schema import ShardSpec, field_descriptions
 from studkit.format.shards import DEFAULT_MAX_SHARD_ROWS, Piece, write_split
 from studkit.profiles import Profile
 from studkit.recording import RecordingResult, SampleOptions, convert_recording
+from studkit.remote_write import check_remote_replacement, check_target, publish_remote
 from studkit.sources.base import Reason
 from studkit.sources.discover import RecordingInput, discover
+from studkit.sources.fetch import local_copy
 from studkit.splits import DROPPED, SplitMethod, SplitSettings, assign_splits
 from studkit.stats import covered, split_statistics
+from studkit.store import Location, is_url, locate
 
 SEMVER_CHARS = set("0123456789.-+abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ")
 
@@ -61,6 +68,10 @@ class ConvertOptions:
     skip_bad: bool = False
     release_notes: str = ""
     progress: bool = False
+    executor: str = "local"
+    """Where recordings convert: `local` processes (`jobs` of them) or `ray` tasks."""
+    address: str | None = None
+    """Ray cluster to join (`auto` or HOST:PORT); None starts a local Ray with `jobs` CPUs."""
 
     def __post_init__(self) -> None:
         if self.samples.length < 1 or self.samples.stride < 1:
@@ -75,6 +86,10 @@ class ConvertOptions:
         if self.jobs < 1:
             msg = "--jobs must be at least 1"
             raise UsageError(msg)
+        self.executor_spec()  # --executor and --address checked here
+
+    def executor_spec(self) -> Executor:
+        return Executor(self.executor, jobs=self.jobs, address=self.address)
 
 
 @dataclass(frozen=True)
@@ -86,8 +101,16 @@ class Skipped:
 @dataclass(frozen=True)
 class ConvertResult:
     path: Path
+    """The dataset folder; for a remote target, the filesystem's path of it (`bucket/prefix`)."""
     meta: dict[str, Any]
     skipped: list[Skipped]
+    url: str | None = None
+    """The target's URL when it is remote (`s3://bucket/prefix/1.0.0`)."""
+
+    @property
+    def where(self) -> str:
+        """Where the dataset went, for messages: the URL, or the folder."""
+        return self.url or str(self.path)
 
 
 def default_output(name: str, version: str) -> Path:
@@ -110,22 +133,29 @@ def _run_one(
 ) -> RecordingResult | RecordingError:
     rec, profile, options, progress = args
     try:
-        return convert_recording(rec, profile, options, progress=progress)
+        with local_copy(rec) as local:  # a URL's recording is fetched here, in the worker
+            return convert_recording(local, profile, options, progress=progress)
     except RecordingError as err:
         return err
+
+
+def _task_failure(rec: RecordingInput, failure: TaskFailure) -> RecordingError:
+    msg = f"conversion failed on the Ray cluster after {failure.tries} tries: {failure.error}"
+    return RecordingError(rec.display, msg)
 
 
 def convert_all(
     recordings: Sequence[RecordingInput], options: ConvertOptions
 ) -> tuple[list[RecordingResult], list[Skipped]]:
-    """Convert every recording (in parallel with jobs > 1); bad ones raise, or skip (skip_bad)."""
-    args = [(r, options.profile, options.samples, options.progress) for r in recordings]
-    outcomes: list[RecordingResult | RecordingError]
-    if options.jobs > 1 and len(args) > 1:
-        with ProcessPoolExecutor(max_workers=min(options.jobs, len(args))) as pool:
-            outcomes = list(pool.map(_run_one, args))
-    else:
-        outcomes = [_run_one(a) for a in args]
+    """Convert every recording (in parallel with jobs > 1 or on Ray); bad ones raise, or skip
+    (skip_bad). A Ray task that failed every try counts as a bad recording."""
+    progress = options.progress and options.executor == "local"
+    args = [(r, options.profile, options.samples, progress) for r in recordings]
+    ran = run_map(_run_one, args, options.executor_spec())
+    outcomes = [
+        _task_failure(rec, out) if isinstance(out, TaskFailure) else out
+        for rec, out in zip(recordings, ran, strict=True)
+    ]
     results: list[RecordingResult] = []
     skipped: list[Skipped] = []
     for outcome in outcomes:
@@ -328,12 +358,50 @@ def staged(target: Path, fill: Callable[[Path], Any]) -> Any:
         raise
 
 
-def convert(inputs: Sequence[Path], output: Path | None, options: ConvertOptions) -> ConvertResult:
-    """Convert recordings into a dataset at `output` (default: the named dataset home)."""
+def _check_version(options: ConvertOptions) -> None:
     if not set(options.version) <= SEMVER_CHARS or options.version.count(".") < 2:
         msg = f"--version {options.version!r} is not a semantic version like 1.0.0"
         raise UsageError(msg)
-    target = (output or default_output(options.name, options.version)).expanduser()
+
+
+def _remote_target(output: Path | str | None) -> Location | None:
+    """The Location of a URL output on a non-local filesystem, else None (a local folder)."""
+    if not isinstance(output, str) or not is_url(output):
+        return None
+    where = locate(output)
+    if where.local_path is not None:
+        return None
+    if output.startswith("hf://"):
+        msg = (
+            f"{output}: convert writes to object stores (s3://, gs://, ...), not to the Hub; "
+            "convert to a folder, then `studkit publish DIR --repo-id NS/NAME`"
+        )
+        raise UsageError(msg)
+    return where
+
+
+def _local_target(output: Path | str | None, options: ConvertOptions) -> Path:
+    if isinstance(output, str) and is_url(output):
+        local = locate(output).local_path
+        assert local is not None
+        return local.expanduser()
+    return Path(output or default_output(options.name, options.version)).expanduser()
+
+
+def convert(
+    inputs: Sequence[Path | str], output: Path | str | None, options: ConvertOptions
+) -> ConvertResult:
+    """Convert recordings into a dataset at `output` (default: the named dataset home).
+
+    `output` is a folder, or an fsspec URL: `file://` is a local folder; any other
+    (`s3://bucket/stud/1.0.0`) is built in a local temporary folder and then published there
+    all or nothing (:mod:`studkit.remote_write`, docs/remote.md).
+    """
+    _check_version(options)
+    remote = _remote_target(output)
+    if remote is not None:
+        return _convert_remote(inputs, remote, options)
+    target = _local_target(output, options)
     replace = options.overwrite or options.refresh
     if target.exists() and not replace:
         msg = (
@@ -358,3 +426,34 @@ def convert(inputs: Sequence[Path], output: Path | None, options: ConvertOptions
         msg = f"{target}: cannot write the dataset ({err.strerror or err})"
         raise DatasetWriteError(msg) from err
     return ConvertResult(target, meta, list(skipped))
+
+
+def _convert_remote(
+    inputs: Sequence[Path | str], target: Location, options: ConvertOptions
+) -> ConvertResult:
+    """Build the dataset in a local temporary folder, then publish it at the remote target.
+
+    The target is checked before the recordings are converted (fail fast: unreachable store,
+    no credentials, a dataset or foreign objects there) and again just before publishing.
+    """
+    replace = options.overwrite or options.refresh
+    check_target(target, replace=replace)
+    recordings = discover(list(inputs))
+    results, skipped = convert_all(recordings, options)
+    try:
+        with tempfile.TemporaryDirectory(prefix="studkit-convert-") as tmp:
+            stage = Path(tmp) / target.name
+            stage.mkdir()
+            meta = write_dataset(stage, options, results, skipped)
+            if options.refresh and not options.overwrite:
+                check_remote_replacement(target, stage)
+            publish_remote(stage, target, replace=replace)
+    except OSError as err:
+        if isinstance(err, StudkitError):
+            raise
+        msg = (
+            f"{target.url}: cannot publish the dataset ({err.strerror or err}); "
+            "no dataset.json was written there"
+        )
+        raise DatasetWriteError(msg) from err
+    return ConvertResult(Path(target.path), meta, list(skipped), url=target.url)

@@ -8,6 +8,12 @@ batch is one gather whatever shards it spans; the 3-D view of the whole paper da
 never held unless :meth:`StudDataset.arrays` asks. Each shard fills its rows on first access
 (the array's pages are mapped lazily), and a shard whose row count or column types differ from
 dataset.json is refused.
+
+A local dataset is read memory-mapped, a shard at a time. A dataset behind a URL
+(`s3://...`, `hf://datasets/...`) is read in place (:mod:`studkit.format.shardfile`): a read
+that needs all of a shard fetches it in one request and checks its sha256 against
+checksums.sha256 first; `take` / `ds[i]` fetch only the footer and the row groups holding the
+instances asked for (docs/remote.md).
 """
 
 from __future__ import annotations
@@ -15,8 +21,6 @@ from __future__ import annotations
 import bisect
 import enum
 import importlib
-import os
-import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import cache
@@ -28,28 +32,23 @@ import numpy.typing as npt
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from studkit.constants import studkit_home
-from studkit.errors import (
-    DatasetFormatError,
-    DatasetNotFoundError,
-    MissingDependencyError,
-    UsageError,
-)
-from studkit.format.layout import DATASET_JSON, Layout
+from studkit.errors import DatasetFormatError, MissingDependencyError, StudkitError, UsageError
+from studkit.format.checksums import parse_checksums
+from studkit.format.layout import CHECKSUMS, DATASET_JSON, Layout
 from studkit.format.metadata import read_metadata
 from studkit.format.schema import LABEL_COLUMN_CLASSES, LABEL_COLUMNS_CONTINUOUS
+from studkit.format.shardfile import ShardFile, numpy_values
+from studkit.resolve import Source, resolve_dataset, resolve_source
+from studkit.store import Location
 from studkit.views import Normalize, SizeArg, View, ViewSpec
 
 __all__ = ["StudDataset", "Target", "load", "resolve_dataset"]
 
 F32 = npt.NDArray[np.float32]
 I64 = npt.NDArray[np.int64]
+Bools = npt.NDArray[np.bool_]
 
 TORCH_HINT = "pip install torch==2.13.0 (or install studkit's 'bench' extra)"
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-_VERSION_GLOB = re.compile(r"^(0|[1-9]\d*)\.(?:(0|[1-9]\d*)\.)?\*$")
-HUB_PREFIX = "hf://"
-_SEMVER = re.compile(r"^(0|[1-9]\d*)\.(0|[1-9]\d*)\.(0|[1-9]\d*)(?:-([0-9A-Za-z.-]+))?$")
 
 
 class Target(enum.StrEnum):
@@ -69,132 +68,6 @@ class Target(enum.StrEnum):
         return (self.value,)
 
 
-# --------------------------------------------------------------------------- finding a dataset
-
-
-def _semver_key(text: str) -> tuple[Any, ...] | None:
-    """Sort key in semantic-version precedence (1.10.0 > 1.9.0 > 1.9.0-rc.1), None if not semver."""
-    m = _SEMVER.match(text)
-    if m is None:
-        return None
-    core = (int(m[1]), int(m[2]), int(m[3]))
-    if m[4] is None:
-        return (*core, 1, ())
-    parts = tuple((0, int(p), "") if p.isdigit() else (1, 0, p) for p in m[4].split("."))
-    return (*core, 0, parts)
-
-
-def _versions(folder: Path) -> list[str]:
-    """Versions of a named dataset, oldest first; dot folders and non-semver names skipped."""
-    found = []
-    for child in folder.iterdir():
-        key = _semver_key(child.name)
-        if child.is_dir() and not child.name.startswith(".") and key is not None:
-            found.append((key, child.name))
-    return [name for _, name in sorted(found)]
-
-
-def _parse_name(text: str) -> tuple[str, str | None] | None:
-    """`name`, `name@1.2.0`, `name/1.2.0`, `name==1.2.0` or `name==1.*` as (name, version
-    or pattern); None if it is no such thing."""
-    if "==" in text:
-        name, _, pattern = text.partition("==")
-        known = _semver_key(pattern) is not None or _VERSION_GLOB.match(pattern)
-        return (name, pattern) if _NAME.match(name) and known else None
-    for sep in ("@", "/"):
-        if sep in text:
-            name, _, version = text.partition(sep)
-            if _NAME.match(name) and _semver_key(version) is not None:
-                return name, version
-            return None
-    return (text, None) if _NAME.match(text) else None
-
-
-def _pick(versions: list[str], wanted: str) -> str | None:
-    """`wanted` itself, or the newest of `versions` matching a pattern like 1.* or 1.2.*."""
-    if not wanted.endswith("*"):
-        return wanted if wanted in versions else None
-    prefix = wanted[:-1]
-    matching = [v for v in versions if v.startswith(prefix) and "-" not in v]
-    return matching[-1] if matching else None
-
-
-def _remote(name: str, version: str | None, home: Path, path: Path) -> Path:
-    """A catalogued name that is not local: fetched from its Hub repository, or a clear error."""
-    from studkit.hub.catalogue import repo_for
-
-    repo_id = repo_for(name)
-    hint = "convert one, set STUDKIT_HOME or pass a dataset folder"
-    if repo_id is None or (version is not None and version.endswith("*")):
-        msg = f"no dataset {name!r} under {home} (and no folder {path}); {hint}"
-        raise DatasetNotFoundError(msg)
-    from studkit.errors import HubError
-    from studkit.hub.download import fetch
-
-    try:
-        return fetch(repo_id, f"v{version}" if version else None)
-    except HubError as err:
-        msg = (
-            f"no dataset {name!r} under {home}, and fetching hf://{repo_id} failed ({err}); "
-            f"{hint}, or set HF_ENDPOINT to a reachable Hub"
-        )
-        raise DatasetNotFoundError(msg) from err
-
-
-def _hub(text: str, revision: str | None) -> Path:
-    """`hf://NS/NAME` or `hf://NS/NAME@REV`, downloaded and verified."""
-    from studkit.hub.download import fetch
-
-    repo, _, rev = text.removeprefix(HUB_PREFIX).partition("@")
-    return fetch(repo, rev or revision)
-
-
-def resolve_dataset(source: str | os.PathLike[str], *, revision: str | None = None) -> Path:
-    """The folder of a dataset given as a folder path, a name under `$STUDKIT_HOME/datasets` or
-    a Hub id.
-
-    A bare name takes its newest version by semantic-version order; `name@1.2.0`, `name/1.2.0` or
-    `name==1.2.0` picks one, `name==1.*` the newest 1.x. An existing folder always wins over a
-    name. A catalogued name (`stud`) that is not local is fetched from the Hub. `hf://NS/NAME`
-    (with `revision=`, a tag like v1.0.0, or `hf://NS/NAME@v1.0.0`) is downloaded into the
-    Hugging Face cache and every file checked against checksums.sha256 before use.
-    """
-    if isinstance(source, str) and source.startswith(HUB_PREFIX):
-        return _hub(source, revision)
-    path = Path(source).expanduser()
-    if path.is_dir():
-        if not (path / DATASET_JSON).is_file():
-            msg = f"no studkit dataset in {path}: it has no {DATASET_JSON}"
-            raise DatasetNotFoundError(msg)
-        return path
-    text = os.fspath(source)
-    parsed = _parse_name(text) if not isinstance(source, Path) else None
-    home = studkit_home() / "datasets"
-    if parsed is None:
-        msg = f"no dataset folder {path} (and {text!r} is not a dataset name like stud@1.0.0)"
-        raise DatasetNotFoundError(msg)
-    name, version = parsed
-    folder = home / name
-    versions = _versions(folder) if folder.is_dir() else []
-    if not versions:
-        return _remote(name, version, home, path)
-    if version is None:
-        version = versions[-1]
-    elif (picked := _pick(versions, version)) is not None:
-        version = picked
-    else:
-        msg = (
-            f"no version {version} of dataset {name!r} under {folder}; "
-            f"available: {', '.join(versions)}"
-        )
-        raise DatasetNotFoundError(msg)
-    root = folder / version
-    if not (root / DATASET_JSON).is_file():
-        msg = f"no studkit dataset in {root}: it has no {DATASET_JSON}"
-        raise DatasetNotFoundError(msg)
-    return root
-
-
 # --------------------------------------------------------------------------- shards
 
 
@@ -202,25 +75,38 @@ def resolve_dataset(source: str | os.PathLike[str], *, revision: str | None = No
 class _Shard:
     """One shard of the split: rows `start:start + rows` of the split's arrays once loaded."""
 
-    path: Path
+    file: ShardFile
     start: int
     rows: int
     loaded: bool = False
+    """Every row group is in the split's arrays."""
+    groups: Bools | None = None
+    """Per row group, loaded (a remote shard read in parts); None until a part is read."""
     ids: list[str] | None = None
 
+    @property
+    def url(self) -> str:
+        return self.file.url
 
-def _numpy_values(column: pa.ChunkedArray, depth: int, path: Path, name: str) -> npt.NDArray[Any]:
-    """The flat values under `depth` levels of fixed-size lists, zero-copy where Arrow allows."""
-    arr = column.combine_chunks() if column.num_chunks != 1 else column.chunk(0)
-    if arr.null_count:
-        msg = f"{path}: column {name!r} has {arr.null_count} null rows; the shard is damaged"
-        raise DatasetFormatError(msg)
-    for _ in range(depth):
-        arr = arr.flatten()
-    if arr.null_count:
-        msg = f"{path}: column {name!r} has null values; the shard is damaged"
-        raise DatasetFormatError(msg)
-    return np.asarray(arr.to_numpy(zero_copy_only=False))
+
+def _where(root: Path | Location) -> str:
+    """The dataset folder's path or URL, for messages."""
+    return root.url if isinstance(root, Location) else str(root)
+
+
+def _shard_files(
+    root: Path | Location, block: dict[str, Any], checksums: dict[str, str] | None
+) -> list[ShardFile]:
+    """The split's shards; for a remote dataset each with its line of checksums.sha256."""
+    out = []
+    for s in block["shards"]:
+        rel = str(s["path"])
+        if isinstance(root, Location):
+            assert checksums is not None
+            out.append(ShardFile(root.child(rel), int(s["rows"]), int(s["bytes"]), checksums[rel]))
+        else:
+            out.append(ShardFile(Layout(root).shard(rel), int(s["rows"]), int(s["bytes"])))
+    return out
 
 
 class StudDataset:
@@ -228,47 +114,66 @@ class StudDataset:
 
     x is float32 with shape :attr:`x_shape`. y is float32 (a scalar, or `[linear, angular]` for
     `target="both"`), or an int64 class index for class-labelled datasets.
+
+    `path` is the dataset folder: a Path, or for a dataset behind a URL its
+    :class:`~studkit.store.Location` (`url` is the path or URL as text either way).
     """
 
     def __init__(
         self,
-        root: Path,
+        root: Path | Location,
         meta: dict[str, Any],
         *,
         split: str,
         spec: ViewSpec,
         target: Target,
+        checksums: dict[str, str] | None = None,
     ) -> None:
+        """`checksums`: {relative path: sha256} of checksums.sha256 for a remote `root` (read
+        from there when not given)."""
+        if isinstance(root, Location) and checksums is None:
+            checksums = _checksums(root, meta, split)
         self.path = root
         self.info = meta
         self.split = split
         self.spec = spec
         self.target = target
         self.instance_length = int(meta["instance"]["length"])
-        self.n_sensors = _n_sensors(meta, root)
+        self.n_sensors = _n_sensors(meta, _where(root))
         block = meta["splits"][split]
-        layout = Layout(root)
         rows = [int(s["rows"]) for s in block["shards"]]
         if sum(rows) != int(block["rows"]):
             msg = (
-                f"{layout.dataset_json}: split {split!r} has {block['rows']} rows but its shards "
-                f"list {sum(rows)}"
+                f"{_where(root)}/{DATASET_JSON}: split {split!r} has {block['rows']} rows but "
+                f"its shards list {sum(rows)}"
             )
             raise DatasetFormatError(msg)
         self._offsets = np.concatenate([[0], np.cumsum(rows, dtype=np.int64)]).astype(np.int64)
         self._starts = self._offsets[:-1].tolist()
         self._shards = [
-            _Shard(layout.shard(s["path"]), start, r)
-            for s, start, r in zip(block["shards"], self._starts, rows, strict=True)
+            _Shard(file, start, r)
+            for file, start, r in zip(
+                _shard_files(root, block, checksums), self._starts, rows, strict=True
+            )
         ]
         self._ranges: F32 | None = None
         self._labels: npt.NDArray[Any] | None = None
         self._all_loaded = not rows
 
+    @property
+    def url(self) -> str:
+        """The dataset folder's path or URL."""
+        return _where(self.path)
+
+    @property
+    def remote(self) -> bool:
+        """Read through an fsspec filesystem (not memory-mapped from a local folder)."""
+        return isinstance(self.path, Location)
+
     def __getstate__(self) -> dict[str, Any]:
         """Pickle without the loaded shards (DataLoader workers reopen them lazily)."""
         state = self.__dict__.copy()
-        state["_shards"] = [_Shard(s.path, s.start, s.rows) for s in self._shards]
+        state["_shards"] = [_Shard(s.file.fresh(), s.start, s.rows) for s in self._shards]
         state["_ranges"] = state["_labels"] = None
         state["_all_loaded"] = not self._shards
         return state
@@ -316,14 +221,23 @@ class StudDataset:
     # -- batches
 
     def take(self, indices: npt.ArrayLike) -> tuple[F32, npt.NDArray[Any]]:
-        """(x, y) for the given instance indices (any order, across shards, negatives allowed)."""
+        """(x, y) for the given instance indices (any order, across shards, negatives allowed).
+
+        From a remote dataset only the row groups holding them are fetched, unless they are
+        every row group of a shard: that shard is then fetched whole and verified.
+        """
+        return self._take(indices, whole=False)
+
+    def _take(self, indices: npt.ArrayLike, *, whole: bool) -> tuple[F32, npt.NDArray[Any]]:
+        """`take`; with `whole`, every shard touched is loaded whole (a reader that will read
+        all of it anyway: a remote shard is then fetched in one request and verified)."""
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
         n = len(self)
         if idx.size and (idx.min() < -n or idx.max() >= n):
             msg = f"indices out of range for a split of {n} instances"
             raise IndexError(msg)
         idx = np.where(idx < 0, idx + n, idx)
-        ranges, labels = self._arrays_for(idx)
+        ranges, labels = self._arrays_for(idx, whole=whole)
         return self.spec.transform_tail(ranges[idx]), labels[idx]
 
     def batches(
@@ -336,7 +250,8 @@ class StudDataset:
     ) -> Iterator[tuple[F32, npt.NDArray[Any]]]:
         """(x, y) batches in index order, or in a seeded permutation (same seed, same order).
 
-        The last batch is smaller unless `drop_last`. Shards open as the batches reach them.
+        The last batch is smaller unless `drop_last`. Shards open as the batches reach them,
+        whole (a remote shard in one request, verified against checksums.sha256).
         """
         if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
             msg = f"batch_size must be a positive integer, got {batch_size!r}"
@@ -356,11 +271,11 @@ class StudDataset:
                 yield self._range(a, min(a + batch_size, stop))
             return
         order = np.random.default_rng(seed).permutation(n)[:stop]
-        ranges, labels = self._arrays_for(order[:batch_size])
+        ranges, labels = self._arrays_for(order[:batch_size], whole=True)
         for a in starts.tolist():
             rows = order[a : a + batch_size]
             if not self._all_loaded:
-                ranges, labels = self._arrays_for(rows)
+                ranges, labels = self._arrays_for(rows, whole=True)
             yield self.spec.transform_tail(ranges[rows]), labels[rows]
 
     def arrays(self) -> tuple[F32, npt.NDArray[Any]]:
@@ -382,9 +297,15 @@ class StudDataset:
 
     @property
     def instance_ids(self) -> list[str]:
-        """`instance_id` of every instance, aligned with the indices."""
+        """`instance_id` of every instance, aligned with the indices.
+
+        A remote shard not read yet is fetched whole (and verified) for them, which loads its
+        instances too.
+        """
         out: list[str] = []
-        for shard in self._shards:
+        for i, shard in enumerate(self._shards):
+            if shard.ids is None and shard.file.remote and not shard.loaded:
+                self._open(i)
             if shard.ids is None:
                 table = self._read(shard, ["instance_id"])
                 shard.ids = [str(v) for v in table.column("instance_id").to_pylist()]
@@ -428,34 +349,51 @@ class StudDataset:
             buffer=buffer,
         )
 
+    def to_ray(self) -> Any:
+        """This split in this view as a `ray.data.Dataset` of `x` / `y` rows, in index order
+        (:mod:`studkit.raydata`; Ray is the `ray` extra)."""
+        from studkit.raydata import to_ray
+
+        return to_ray(self)
+
     # -- internals
 
     def _read(self, shard: _Shard, columns: list[str]) -> pa.Table:
         """Some columns of a shard (small ones: the ranges go through :meth:`_open`)."""
-        pf = self._parquet(shard)
         try:
-            return pf.read(columns=columns)
+            if not shard.file.remote:
+                pf = shard.file.local()
+                self._check(shard, pf, [])
+                return pf.read(columns=columns)
+            with shard.file.ranged() as pf:
+                self._check(shard, pf, [])
+                return pf.read(columns=columns)
+        except StudkitError:
+            raise
         except (pa.ArrowException, OSError, KeyError) as err:
-            msg = f"{shard.path}: cannot read columns {columns} ({err}); the shard is damaged"
+            msg = f"{shard.url}: cannot read columns {columns} ({err}); the shard is damaged"
             raise DatasetFormatError(msg) from err
 
-    def _parquet(self, shard: _Shard) -> pq.ParquetFile:
-        """The shard's Parquet file, its row count checked against dataset.json."""
-        if not shard.path.is_file():
-            msg = f"{shard.path}: shard listed in dataset.json is missing"
-            raise DatasetFormatError(msg)
-        try:
-            pf = pq.ParquetFile(shard.path, memory_map=True)
-        except (pa.ArrowException, OSError) as err:
-            msg = f"{shard.path}: not a readable Parquet file ({err}); the shard is damaged"
-            raise DatasetFormatError(msg) from err
+    def _check(self, shard: _Shard, pf: pq.ParquetFile, columns: list[str]) -> None:
+        """The footer's row count, the `columns` and the ranges type against dataset.json."""
         if pf.metadata.num_rows != shard.rows:
             msg = (
-                f"{shard.path}: {pf.metadata.num_rows} rows, but dataset.json says {shard.rows}; "
+                f"{shard.url}: {pf.metadata.num_rows} rows, but dataset.json says {shard.rows}; "
                 "the dataset is damaged or was edited, convert it again"
             )
             raise DatasetFormatError(msg)
-        return pf
+        names = pf.schema_arrow.names
+        for col in columns:
+            if col not in names:
+                msg = f"{shard.url}: no column {col!r}; the shard does not match dataset.json"
+                raise DatasetFormatError(msg)
+        if "ranges" in columns:
+            t, n = self.instance_length, self.n_sensors
+            got = pf.schema_arrow.field("ranges").type
+            if not _is_ranges_type(got, t, n):
+                want = pa.list_(pa.list_(pa.float32(), n), t)
+                msg = f"{shard.url}: column 'ranges' is {got}, dataset.json describes {want}"
+                raise DatasetFormatError(msg)
 
     def _split_arrays(self) -> tuple[F32, npt.NDArray[Any]]:
         """The split's (N, samples, n) ranges and (N, ...) labels, allocated, not yet filled.
@@ -469,66 +407,104 @@ class StudDataset:
             self._labels = np.empty((n, *self.y_shape), y_dtype)
         return self._ranges, self._labels
 
-    def _arrays_for(self, idx: I64) -> tuple[F32, npt.NDArray[Any]]:
-        """The split's arrays, with every shard holding one of `idx` loaded."""
+    def _arrays_for(self, idx: I64, *, whole: bool = False) -> tuple[F32, npt.NDArray[Any]]:
+        """The split's arrays, with every shard holding one of `idx` loaded (for a remote
+        dataset without `whole`: the row groups holding them)."""
         if not self._all_loaded:
             which = np.searchsorted(self._offsets, idx, side="right") - 1
+            parts = self.remote and not whole
             for s in np.unique(which).tolist():
-                self._open(s)
+                if not self._shards[s].loaded:
+                    self._open(s, idx[which == s] - self._starts[s] if parts else None)
             self._all_loaded = all(sh.loaded for sh in self._shards)
         return self._split_arrays()
 
-    def _open(self, index: int) -> None:
-        """Load a shard's ranges and newest labels into the split's arrays, a row group at a time.
+    def _open(self, index: int, rows: I64 | None = None) -> None:
+        """Load a shard's ranges and newest labels into the split's arrays.
 
-        Only the newest `spec.samples` rows of each instance are kept: the view never reads
-        older ones, so this is a quarter of the shard for 1d / 2d and three quarters for 3d,
-        and consecutive instances are contiguous. Each row group is decoded and copied into
-        place, so the peak is the arrays plus one row group (4096 rows), not twice the shard.
+        A local shard is read whole, memory-mapped. A remote one is fetched whole, verified
+        against checksums.sha256 and parsed from memory when `rows` is None or its rows lie in
+        every row group of the shard (counting those loaded before); otherwise only the footer
+        and the row groups holding `rows` (positions in the shard) not loaded yet are read.
         """
         shard = self._shards[index]
         if shard.loaded:
             return
-        t, n = self.instance_length, self.n_sensors
-        pf = self._parquet(shard)
-        names = pf.schema_arrow.names
         columns = ["ranges", *self.target.columns]
-        for col in columns:
-            if col not in names:
-                msg = f"{shard.path}: no column {col!r}; the shard does not match dataset.json"
-                raise DatasetFormatError(msg)
-        got = pf.schema_arrow.field("ranges").type
-        if not _is_ranges_type(got, t, n):
-            want = pa.list_(pa.list_(pa.float32(), n), t)
-            msg = f"{shard.path}: column 'ranges' is {got}, dataset.json describes {want}"
-            raise DatasetFormatError(msg)
+        file = shard.file
+        if not file.remote:
+            pf = file.local()
+            self._check(shard, pf, columns)
+            self._fill(shard, pf, None, ids=False)
+            return
+        need: list[int] | None = None
+        if rows is not None and not file.small:
+            counts = _group_rows(file.footer(), shard)
+            starts = np.cumsum(counts) - counts
+            touched = np.unique(np.searchsorted(starts, rows, side="right") - 1)
+            if touched.size < len(counts):
+                done = shard.groups
+                need = [int(g) for g in touched if done is None or not done[g]]
+                if not need:
+                    return
+        if need is None:
+            pf = file.whole()
+            self._check(shard, pf, [*columns, "instance_id"])
+            self._fill(shard, pf, None, ids=True)
+            return
+        with file.ranged() as pf:
+            self._check(shard, pf, columns)
+            self._fill(shard, pf, need, ids=False)
+
+    def _fill(
+        self, shard: _Shard, pf: pq.ParquetFile, groups: list[int] | None, *, ids: bool
+    ) -> None:
+        """Decode row groups (all, or `groups` not loaded yet) into the split's arrays, one at a
+        time, so the peak is the arrays plus one row group (4096 rows), not twice the shard.
+
+        Only the newest `spec.samples` rows of each instance are kept: the view never reads
+        older ones, so this is a quarter of the shard for 1d / 2d and three quarters for 3d,
+        and consecutive instances are contiguous. With `ids` (every group) the instance ids are
+        kept too.
+        """
+        t, n = self.instance_length, self.n_sensors
+        counts = _group_rows(pf.metadata, shard)
+        starts = (np.cumsum(counts) - counts).tolist()
+        done = shard.groups if shard.groups is not None else np.zeros(len(counts), np.bool_)
+        todo = range(len(counts)) if groups is None else [g for g in groups if not done[g]]
+        columns = ["ranges", *self.target.columns, *(["instance_id"] if ids else [])]
         k = self.spec.samples
         split_ranges, split_labels = self._split_arrays()
         ranges = split_ranges[shard.start : shard.start + shard.rows]
         labels = split_labels[shard.start : shard.start + shard.rows].reshape(shard.rows, -1)
-        pos = 0
-        for group in range(pf.num_row_groups):
+        found: list[str] = []
+        for group in todo:
             try:
                 table = pf.read_row_group(group, columns=columns)
+            except StudkitError:
+                raise
             except (pa.ArrowException, OSError) as err:
-                msg = f"{shard.path}: cannot read row group {group} ({err}); the shard is damaged"
+                msg = f"{shard.url}: cannot read row group {group} ({err}); the shard is damaged"
                 raise DatasetFormatError(msg) from err
-            m = table.num_rows
-            if pos + m > shard.rows:
-                break
-            values = _numpy_values(table.column("ranges"), 2, shard.path, "ranges")
+            m, pos = table.num_rows, starts[group]
+            if m != counts[group]:
+                msg = f"{shard.url}: row group {group} holds {m} rows, its footer {counts[group]}"
+                raise DatasetFormatError(msg)
+            values = numpy_values(table.column("ranges"), 2, shard.url, "ranges")
             ranges[pos : pos + m] = values.reshape(m, t, n)[:, t - k :]
             for j, col in enumerate(self.target.columns):
-                vals = _numpy_values(table.column(col), 1, shard.path, col)
+                vals = numpy_values(table.column(col), 1, shard.url, col)
                 if vals.size != m * t:
-                    msg = f"{shard.path}: column {col!r} does not hold {t} values per row"
+                    msg = f"{shard.url}: column {col!r} does not hold {t} values per row"
                     raise DatasetFormatError(msg)
                 labels[pos : pos + m, j] = vals.reshape(m, t)[:, -1]
-            pos += m
-        if pos != shard.rows:
-            msg = f"{shard.path}: row groups hold {pos} rows, the footer says {shard.rows}"
-            raise DatasetFormatError(msg)
-        shard.loaded = True
+            if ids:
+                found.extend(str(v) for v in table.column("instance_id").to_pylist())
+            done[group] = True
+        if ids and groups is None:
+            shard.ids = found
+        shard.groups = done
+        shard.loaded = bool(done.all())
         pa.default_memory_pool().release_unused()  # hand the decoding buffers back to the OS
 
     def _range(self, a: int, b: int) -> tuple[F32, npt.NDArray[Any]]:
@@ -543,6 +519,15 @@ class StudDataset:
         return self.spec.transform_tail(ranges[a:b], copy=True), labels[a:b].copy()
 
 
+def _group_rows(metadata: pq.FileMetaData, shard: _Shard) -> list[int]:
+    """Rows per row group, which must add up to the shard's rows."""
+    counts = [metadata.row_group(g).num_rows for g in range(metadata.num_row_groups)]
+    if sum(counts) != shard.rows:
+        msg = f"{shard.url}: row groups hold {sum(counts)} rows, the footer says {shard.rows}"
+        raise DatasetFormatError(msg)
+    return counts
+
+
 def _is_ranges_type(typ: pa.DataType, length: int, n: int) -> bool:
     """fixed_size_list<fixed_size_list<float32>[n]>[length], whatever the child field names."""
     if not pa.types.is_fixed_size_list(typ) or typ.list_size != length:
@@ -555,14 +540,14 @@ def _is_ranges_type(typ: pa.DataType, length: int, n: int) -> bool:
     )
 
 
-def _n_sensors(meta: dict[str, Any], root: Path) -> int:
+def _n_sensors(meta: dict[str, Any], root: str) -> int:
     shape = meta.get("fields", {}).get("ranges", {}).get("shape")
     sensors = meta.get("profile", {}).get("sensors", [])
     if isinstance(shape, list) and len(shape) == 2:
         n = int(shape[1])
         if sensors and len(sensors) != n:
             msg = (
-                f"{root / DATASET_JSON}: fields.ranges has {n} sensors but the profile "
+                f"{root}/{DATASET_JSON}: fields.ranges has {n} sensors but the profile "
                 f"lists {len(sensors)}"
             )
             raise DatasetFormatError(msg)
@@ -570,7 +555,7 @@ def _n_sensors(meta: dict[str, Any], root: Path) -> int:
     if sensors:
         return len(sensors)
     msg = (
-        f"{root / DATASET_JSON}: cannot tell the sensor count (no fields.ranges shape, no sensors)"
+        f"{root}/{DATASET_JSON}: cannot tell the sensor count (no fields.ranges shape, no sensors)"
     )
     raise DatasetFormatError(msg)
 
@@ -615,7 +600,7 @@ def __getattr__(name: str) -> Any:
 # --------------------------------------------------------------------------- load
 
 
-def _choose_target(target: Target | str | None, meta: dict[str, Any], where: Path) -> Target:
+def _choose_target(target: Target | str | None, meta: dict[str, Any], where: str) -> Target:
     kind = meta.get("labels", {}).get("kind", "continuous")
     fields = meta.get("fields", {})
     if target is None:
@@ -639,7 +624,7 @@ def _choose_target(target: Target | str | None, meta: dict[str, Any], where: Pat
 
 
 def _statistics(
-    meta: dict[str, Any], n: int, where: Path
+    meta: dict[str, Any], n: int, where: str
 ) -> tuple[tuple[float, ...], tuple[float, ...]]:
     stats = meta.get("statistics", {}).get("ranges", {})
     mean, std = stats.get("mean"), stats.get("std")
@@ -649,15 +634,39 @@ def _statistics(
     )
     if not ok:
         msg = (
-            f"{where / DATASET_JSON}: no per-sensor train statistics.ranges mean/std for "
+            f"{where}/{DATASET_JSON}: no per-sensor train statistics.ranges mean/std for "
             f"{n} sensors (is the train split empty?); use normalize='paper' or None"
         )
         raise DatasetFormatError(msg)
     return tuple(float(v) for v in mean), tuple(float(v) for v in std)
 
 
+def _checksums(root: Location, meta: dict[str, Any], split: str) -> dict[str, str]:
+    """checksums.sha256 of a remote dataset, which must list each shard of `split` with the
+    sha256 dataset.json gives it."""
+    where = root.child(CHECKSUMS)
+    try:
+        listed = parse_checksums(where.read_text(), where.url)
+    except FileNotFoundError as err:
+        msg = f"{where.url}: missing; the dataset is incomplete: publish or convert it again"
+        raise DatasetFormatError(msg) from err
+    except (ValueError, UnicodeDecodeError) as err:
+        msg = f"{where.url}: not a checksum file ({err}); the dataset is damaged"
+        raise DatasetFormatError(msg) from err
+    for s in meta["splits"][split]["shards"]:
+        rel, digest = str(s["path"]), str(s["sha256"])
+        if listed.get(rel) != digest:
+            got = "does not list it" if rel not in listed else f"says {listed[rel][:16]}..."
+            msg = (
+                f"{where.url}: {got} for {rel}, dataset.json says {digest[:16]}...; the dataset "
+                "is damaged or half-replaced: publish or convert it again"
+            )
+            raise DatasetFormatError(msg)
+    return listed
+
+
 def load(
-    source: str | os.PathLike[str],
+    source: Source,
     *,
     view: View | str = "2d",
     split: str = "train",
@@ -671,23 +680,28 @@ def load(
 
     `source`: a dataset folder, or a name under `$STUDKIT_HOME/datasets` (`stud` takes the newest
     version, `stud@1.0.0`, `stud/1.0.0` or `stud==1.0.0` one, `stud==1.*` the newest 1.x), or a
-    Hub id `hf://NS/NAME` (`revision`: a tag like `v1.0.0`; or `hf://NS/NAME@v1.0.0`).
+    Hub id `hf://NS/NAME` (downloaded and verified; `revision`: a tag like `v1.0.0`, or
+    `hf://NS/NAME@v1.0.0`), or the URL of a dataset folder read in place without downloading it
+    (`s3://bucket/stud/1.0.0`, `hf://datasets/NS/NAME@v1.0.0`, `file:///...`; docs/remote.md),
+    or a :class:`~studkit.store.Location`.
     `length`: L (default 12; the 3d view reads 3L). `size`: (height, width) of each 2d / 3d
     channel, `"auto"` = (66, 200) for 2d and 3d and no resize for 1d, None = the raw (L, n).
     `normalize`: None, `"paper"` ((x - 2.5) / 5) or `"standard"` (the train split's per-sensor
     mean and std from dataset.json). `target`: None = angular velocity, or the class index for
     class-labelled data; else `"angular"`, `"linear"`, `"both"` ([linear, angular]) or `"class"`.
     """
-    root = resolve_dataset(source, revision=revision)
+    root = resolve_source(source, revision=revision)
+    where = _where(root)
     meta = read_metadata(root)
     splits = meta["splits"]
     if split not in splits:
-        msg = f"unknown split {split!r} of {root}; its splits are {', '.join(splits)}"
+        msg = f"unknown split {split!r} of {where}; its splits are {', '.join(splits)}"
         raise UsageError(msg)
     mean = std = None
     if normalize is not None and normalize == Normalize.STANDARD:
-        mean, std = _statistics(meta, _n_sensors(meta, root), root)
+        mean, std = _statistics(meta, _n_sensors(meta, where), where)
     spec = ViewSpec.create(view, length=length, size=size, normalize=normalize, mean=mean, std=std)
     spec.check_instance_length(int(meta["instance"]["length"]))
-    chosen = _choose_target(target, meta, root)
-    return StudDataset(root, meta, split=split, spec=spec, target=chosen)
+    chosen = _choose_target(target, meta, where)
+    checksums = _checksums(root, meta, split) if isinstance(root, Location) else None
+    return StudDataset(root, meta, split=split, spec=spec, target=chosen, checksums=checksums)

@@ -204,8 +204,12 @@ def iterable_class() -> type:
             info = data.get_worker_info()
             worker, num_workers = (0, 1) if info is None else (info.id, info.num_workers)
             idx = self.indices(worker, num_workers)
+            # Units are whole shards when there are at least as many as readers: this reader
+            # reads all of each, so a remote shard is fetched whole (and verified) at once;
+            # blocks of a shard shared with other readers read only their row groups.
+            whole = len(self._sizes) >= self.world_size * num_workers
             for a in range(0, idx.size, _CHUNK):
-                xs, ys = self.source.take(idx[a : a + _CHUNK])
+                xs, ys = self.source._take(idx[a : a + _CHUNK], whole=whole)
                 tx, ty = torch.from_numpy(xs), torch.from_numpy(np.ascontiguousarray(ys))
                 for j in range(len(xs)):
                     yield tx[j], ty[j]

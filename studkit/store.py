@@ -20,6 +20,9 @@ from studkit.errors import MissingDependencyError, StorageError, StudkitError
 
 __all__ = ["Location", "is_url", "locate", "storage_errors"]
 
+READ_CHUNK = 1 << 20
+"""Bytes per read when a file is streamed (hashing)."""
+
 _SCHEME = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]*)://")
 REMOTE_HINT = "pip install 'studkit[remote]'"
 _PACKAGES = {"s3": "s3fs", "s3a": "s3fs", "gs": "gcsfs", "gcs": "gcsfs", "az": "adlfs"}
@@ -35,6 +38,8 @@ _UNREACHABLE = {
     "ServerDisconnectedError",
     "ConnectionError",
     "ConnectionRefusedError",
+    "ConnectError",
+    "ConnectTimeout",
 }
 _NO_BUCKET = {"NoSuchBucket"}
 
@@ -64,10 +69,41 @@ class Location:
         return Location(f"{self.url.rstrip('/')}/{rel}", self.fs, f"{self.path.rstrip('/')}/{rel}")
 
     @property
+    def name(self) -> str:
+        """The last segment of the path (`1.0.0` for `s3://bucket/stud/1.0.0`)."""
+        return self.path.rstrip("/").rsplit("/", 1)[-1]
+
+    def sibling(self, name: str) -> Location:
+        """The location `name` in the same folder as this one."""
+        url, path = self.url.rstrip("/"), self.path.rstrip("/")
+        return Location(
+            f"{url.rsplit('/', 1)[0]}/{name}", self.fs, f"{path.rsplit('/', 1)[0]}/{name}"
+        )
+
+    def forget(self) -> None:
+        """Drop the filesystem's cached listings of this location, its parents and below, so
+        the next call sees what the store holds now (another process may have written)."""
+        cache = getattr(self.fs, "dircache", None)
+        if cache is None:
+            return
+        root = self.path.rstrip("/")
+        for key in [k for k in list(cache) if k == root or str(k).startswith(root + "/")]:
+            cache.pop(key, None)
+        parent = root
+        while "/" in parent:
+            parent = parent.rsplit("/", 1)[0]
+            cache.pop(parent, None)
+
+    @property
+    def protocols(self) -> tuple[str, ...]:
+        """The filesystem's protocol names (`("s3", "s3a")`, `("hf",)`, `("file", "local")`)."""
+        protocol = self.fs.protocol
+        return (protocol,) if isinstance(protocol, str) else tuple(protocol)
+
+    @property
     def local_path(self) -> Path | None:
         """The local path when the filesystem is the local disk (read those memory-mapped)."""
-        protocol = self.fs.protocol
-        protocols = (protocol,) if isinstance(protocol, str) else tuple(protocol)
+        protocols = self.protocols
         return Path(self.path) if "file" in protocols or "local" in protocols else None
 
     def exists(self) -> bool:
@@ -96,18 +132,38 @@ class Location:
 
     def files(self) -> list[str]:
         """Every file below this folder, as /-separated paths relative to it, sorted."""
+        return sorted(self.sizes())
+
+    def sizes(self) -> dict[str, int]:
+        """{relative path: bytes} of every file below this folder (one listing), sorted."""
         with storage_errors(self.url):
-            found = self.fs.find(self.path)
+            found = self.fs.find(self.path, detail=True)
         root = self.path.rstrip("/") + "/"
-        return sorted(str(p)[len(root) :] for p in found if str(p).startswith(root))
+        out = {
+            str(p)[len(root) :]: int(info.get("size") or 0)
+            for p, info in found.items()
+            if str(p).startswith(root) and info.get("type", "file") != "directory"
+        }
+        return dict(sorted(out.items()))
+
+    def chunks(self, size: int = READ_CHUNK) -> Iterator[bytes]:
+        """The file's bytes in pieces of `size`, streamed (for hashing without holding it)."""
+        with self.open("rb") as fh:
+            while True:
+                with storage_errors(self.url):
+                    chunk = fh.read(size)
+                if not chunk:
+                    return
+                yield chunk
 
 
 def locate(url: str, **storage_options: Any) -> Location:
     """The filesystem and path of an fsspec URL; a missing protocol package is one clear line.
 
     Credentials and endpoints come from the protocol's usual configuration (for s3://:
-    AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY / AWS_ENDPOINT_URL or ~/.aws); `storage_options`
-    are passed to the filesystem as they are.
+    AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY / AWS_ENDPOINT_URL or ~/.aws; for hf://:
+    $HF_ENDPOINT and $HF_TOKEN, read when called); `storage_options` are passed to the
+    filesystem as they are.
     """
     try:
         import fsspec.core
@@ -115,6 +171,8 @@ def locate(url: str, **storage_options: Any) -> Location:
         msg = f"{url}: reading or writing URLs needs fsspec, which is not installed: {REMOTE_HINT}"
         raise MissingDependencyError(msg) from err
     proto = scheme(url) or "file"
+    if proto == "hf":
+        storage_options = {**_hub_options(), **storage_options}
     try:
         fs, path = fsspec.core.url_to_fs(url, **storage_options)
     except ImportError as err:
@@ -127,6 +185,18 @@ def locate(url: str, **storage_options: Any) -> Location:
             raise StorageError(msg) from err
         raise StorageError(f"{url}: not a usable URL ({err})") from err
     return Location(url.rstrip("/"), fs, str(path).rstrip("/") or str(path))
+
+
+def _hub_options() -> dict[str, Any]:
+    """The Hub endpoint and token as studkit reads them ($HF_ENDPOINT, $HF_TOKEN), at call time:
+    huggingface_hub reads $HF_ENDPOINT once, when it is imported."""
+    from studkit.constants import hub_endpoint, hub_token
+
+    options: dict[str, Any] = {"endpoint": hub_endpoint()}
+    token = hub_token()
+    if token is not None:
+        options["token"] = token
+    return options
 
 
 def _chain(err: BaseException) -> Iterator[BaseException]:
@@ -157,9 +227,10 @@ def describe(err: BaseException, url: str) -> str | None:
     if names & _REFUSED or any(code in text for code in _REFUSED):
         return f"{url}: the object store refused the credentials ({_first_line(err)})"
     if names & _UNREACHABLE or "Could not connect" in text:
+        hint = "HF_ENDPOINT" if scheme(url) == "hf" else "AWS_ENDPOINT_URL for S3-compatible stores"
         return (
             f"{url}: cannot reach the storage endpoint ({_first_line(err)}); check the address "
-            "(AWS_ENDPOINT_URL for S3-compatible stores) and that it is running"
+            f"({hint}) and that it is running"
         )
     if names & _NO_BUCKET or "NoSuchBucket" in text:
         return f"{url}: no such bucket; create it or check the URL"

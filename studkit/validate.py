@@ -1,9 +1,15 @@
-"""`studkit validate DIR`: check a dataset folder against the format, independently of the writer.
+"""`studkit validate DIR|URL`: check a dataset folder against the format, independently of the
+writer.
 
 Every expectation is recomputed here from dataset.json and the files themselves (checksums, shard
 names, Arrow schema, per-instance invariants, split leakage, counts), so a bug in the writer shows
 up as a finding instead of being reproduced. Shards are read in record batches and checked with
 numpy, so memory stays bounded by the batch and one small ledger per recording.
+
+The folder is a local Path or a :class:`~studkit.store.Location` (a dataset behind a URL, read in
+place): every file is streamed from the store through sha256 (one listing, then one read per
+file), and each shard is then fetched once more, whole, to check its content from memory, so a
+remote check holds one shard at a time and reads the dataset twice.
 """
 
 from __future__ import annotations
@@ -13,10 +19,10 @@ import hashlib
 import json
 import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -25,9 +31,10 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from studkit.constants import SPLITS
-from studkit.errors import DatasetFormatError
+from studkit.errors import DatasetFormatError, StorageError
 from studkit.format.metadata import check_format_version, reject_json_constant, schema_errors
 from studkit.format.schema import arrow_schema
+from studkit.store import Location
 
 __all__ = ["Check", "Finding", "Severity", "Summary", "ValidationReport", "validate_dataset"]
 
@@ -37,6 +44,8 @@ U64 = npt.NDArray[np.uint64]
 
 DATASET_JSON = "dataset.json"
 CHECKSUMS = "checksums.sha256"
+HUB_FILES = (".gitattributes",)
+"""Files the Hub keeps in every repository (not the dataset's), ignored in an hf:// folder."""
 REQUIRED = ("README.md", "report.json")
 """Files of the layout (SPEC.md section 4) besides dataset.json, the checksums and the shards."""
 MAX_PER_CHECK = 20
@@ -110,7 +119,7 @@ class Summary:
 
 @dataclass(frozen=True)
 class ValidationReport:
-    root: Path
+    root: Path | Location
     findings: tuple[Finding, ...]
     summary: Summary
 
@@ -139,7 +148,7 @@ class ValidationReport:
     def to_dict(self) -> dict[str, Any]:
         """The report as JSON-ready data, for `studkit validate --json`."""
         return {
-            "root": str(self.root),
+            "root": self.root.url if isinstance(self.root, Location) else str(self.root),
             "ok": self.ok,
             "summary": asdict(self.summary),
             "findings": [f.to_dict() for f in self.findings],
@@ -268,11 +277,80 @@ def _plan(meta: dict[str, Any]) -> _Plan:
     )
 
 
-def _load_meta(root: Path, out: _Collector) -> tuple[dict[str, Any] | None, bool]:
+class _Folder(Protocol):
+    """What the checks read of a dataset folder, local or behind a Location."""
+
+    def read_text(self, rel: str) -> str:
+        """A file's text (OSError or UnicodeDecodeError when missing or unreadable)."""
+        ...
+
+    def hash_files(self) -> dict[str, tuple[str, int]]:
+        """{relative path: (sha256, bytes)} of every file but the checksum file, sorted."""
+        ...
+
+    def parquet(self, rel: str) -> pq.ParquetFile:
+        """A shard to read in record batches (OSError or ArrowException when unreadable)."""
+        ...
+
+
+def _sha256(chunks: Iterable[bytes]) -> tuple[str, int]:
+    h, size = hashlib.sha256(), 0
+    for chunk in chunks:
+        h.update(chunk)
+        size += len(chunk)
+    return h.hexdigest(), size
+
+
+def _chunks(path: Path) -> Iterator[bytes]:
+    with path.open("rb") as fh:
+        while chunk := fh.read(1 << 20):
+            yield chunk
+
+
+@dataclass(frozen=True)
+class _LocalFolder:
+    root: Path
+
+    def read_text(self, rel: str) -> str:
+        return (self.root / rel).read_text("utf-8")
+
+    def hash_files(self) -> dict[str, tuple[str, int]]:
+        out: dict[str, tuple[str, int]] = {}
+        for path in sorted(self.root.rglob("*")):
+            rel = path.relative_to(self.root).as_posix()
+            if path.is_file() and rel != CHECKSUMS:
+                out[rel] = _sha256(_chunks(path))
+        return out
+
+    def parquet(self, rel: str) -> pq.ParquetFile:
+        return pq.ParquetFile(self.root / rel)
+
+
+@dataclass(frozen=True)
+class _RemoteFolder:
+    root: Location
+
+    def read_text(self, rel: str) -> str:
+        return self.root.child(rel).read_text()
+
+    def hash_files(self) -> dict[str, tuple[str, int]]:
+        skip = {CHECKSUMS, *(HUB_FILES if "hf" in self.root.protocols else ())}
+        return {
+            rel: _sha256(self.root.child(rel).chunks())
+            for rel in self.root.files()
+            if rel not in skip
+        }
+
+    def parquet(self, rel: str) -> pq.ParquetFile:
+        return pq.ParquetFile(pa.BufferReader(self.root.child(rel).read_bytes()))
+
+
+def _load_meta(root: _Folder, out: _Collector) -> tuple[dict[str, Any] | None, bool]:
     """(dataset.json or None, whether its format is one this reader knows)."""
-    path = root / DATASET_JSON
     try:
-        meta = json.loads(path.read_text("utf-8"), parse_constant=reject_json_constant)
+        meta = json.loads(root.read_text(DATASET_JSON), parse_constant=reject_json_constant)
+    except StorageError:
+        raise
     except (OSError, ValueError) as err:
         out.add(Check.METADATA, DATASET_JSON, f"missing or not valid JSON ({err})")
         return None, True
@@ -289,25 +367,12 @@ def _load_meta(root: Path, out: _Collector) -> tuple[dict[str, Any] | None, bool
     return meta, True
 
 
-def _hash_files(root: Path) -> dict[str, tuple[str, int]]:
-    """{relative path: (sha256, bytes)} of every file but the checksum file."""
-    out: dict[str, tuple[str, int]] = {}
-    for path in sorted(root.rglob("*")):
-        rel = path.relative_to(root).as_posix()
-        if path.is_file() and rel != CHECKSUMS:
-            h, size = hashlib.sha256(), 0
-            with path.open("rb") as fh:
-                while chunk := fh.read(1 << 20):
-                    h.update(chunk)
-                    size += len(chunk)
-            out[rel] = (h.hexdigest(), size)
-    return out
-
-
-def _check_checksums(root: Path, actual: dict[str, tuple[str, int]], out: _Collector) -> None:
+def _check_checksums(root: _Folder, actual: dict[str, tuple[str, int]], out: _Collector) -> None:
     """checksums.sha256 is well-formed, lists exactly the other files, and every digest matches."""
     try:
-        lines = (root / CHECKSUMS).read_text("utf-8").splitlines()
+        lines = root.read_text(CHECKSUMS).splitlines()
+    except StorageError:
+        raise
     except (OSError, UnicodeDecodeError) as err:
         out.add(Check.CHECKSUM, CHECKSUMS, f"missing or unreadable ({err})")
         return
@@ -545,11 +610,13 @@ class _Ledger:
 
 
 def _check_shard(
-    root: Path, shard: _Shard, plan: _Plan, ledger: _Ledger, out: _Collector
+    root: _Folder, shard: _Shard, plan: _Plan, ledger: _Ledger, out: _Collector
 ) -> tuple[int | None, bool]:
     """(rows in the file or None if unreadable, whether all of its content was checked)."""
     try:
-        pf = pq.ParquetFile(root / shard.path)
+        pf = root.parquet(shard.path)
+    except StorageError:
+        raise
     except (OSError, pa.ArrowException) as err:
         out.add(Check.SCHEMA, shard.path, f"not a readable Parquet file ({err})")
         return None, False
@@ -563,6 +630,8 @@ def _check_shard(
             flag = _Rows(out, shard.path, batch.column("instance_id"))
             _check_batch(batch, plan, flag)
             ledger.book(batch, shard.split, _check_ids(batch, plan, flag), plan, flag)
+    except StorageError:
+        raise
     except (OSError, pa.ArrowException) as err:
         out.add(Check.SCHEMA, shard.path, f"data cannot be read ({err})")
         return rows, False
@@ -570,7 +639,7 @@ def _check_shard(
 
 
 def _check_shards(
-    root: Path, plan: _Plan, hashed: dict[str, tuple[str, int]], ledger: _Ledger, out: _Collector
+    root: _Folder, plan: _Plan, hashed: dict[str, tuple[str, int]], ledger: _Ledger, out: _Collector
 ) -> tuple[dict[str, int | None], set[str], int]:
     """(rows per split, None where a shard is unreadable; splits not fully read; shards read)."""
     rows: dict[str, int | None] = dict.fromkeys(SPLITS, 0)
@@ -632,16 +701,30 @@ def _guarded(out: _Collector, check: Check, fn: Callable[[], None]) -> None:
         out.add(check, DATASET_JSON, f"cannot be checked: malformed dataset.json ({err!r})")
 
 
-def validate_dataset(root: Path) -> ValidationReport:
-    """Check every file of a dataset folder, collecting all findings rather than stopping."""
-    root, out = Path(root), _Collector()
-    if not root.is_dir():
-        out.add(Check.METADATA, str(root), "not a folder")
-        return ValidationReport(root, out.close(), Summary(dict.fromkeys(SPLITS, 0), 0, 0, 0))
-    meta, known = _load_meta(root, out)
-    hashed = _hash_files(root) if known else {}
+def validate_dataset(root: Path | Location) -> ValidationReport:
+    """Check every file of a dataset folder (a local Path, or a Location read in place),
+    collecting all findings rather than stopping.
+
+    Failures of the store itself (unreachable, no credentials) raise StorageError rather than
+    becoming findings.
+    """
+    out = _Collector()
+    folder: _Folder
+    if isinstance(root, Location) and root.local_path is not None:
+        root = root.local_path
+    if isinstance(root, Location):
+        root.forget()
+        folder = _RemoteFolder(root)
+    else:
+        root = Path(root)
+        if not root.is_dir():
+            out.add(Check.METADATA, str(root), "not a folder")
+            return ValidationReport(root, out.close(), Summary(dict.fromkeys(SPLITS, 0), 0, 0, 0))
+        folder = _LocalFolder(root)
+    meta, known = _load_meta(folder, out)
+    hashed = folder.hash_files() if known else {}
     if known:
-        _check_checksums(root, hashed, out)
+        _check_checksums(folder, hashed, out)
         for name in (n for n in REQUIRED if n not in hashed):
             out.add(Check.LAYOUT, name, "missing: every dataset folder has one")
     plan: _Plan | None = None
@@ -655,7 +738,7 @@ def validate_dataset(root: Path) -> ValidationReport:
     if meta is not None and plan is not None:
         _check_declared(plan, hashed, out)
         ledger = _Ledger(plan.length)
-        rows, partial, checked = _check_shards(root, plan, hashed, ledger, out)
+        rows, partial, checked = _check_shards(folder, plan, hashed, ledger, out)
         _check_leakage(plan, ledger, out)
         _guarded(out, Check.COUNTS, lambda: _check_counts(meta, rows, out))
         if "train" not in partial:

@@ -4,9 +4,11 @@ It serves only what `huggingface_hub` calls for studkit's publish and download, 
 and headers the client reads (checked against the installed client's source): whoami, repository
 create and info, preupload, the LFS batch API with the basic transfer (Parquet files are LFS, as
 on the Hub), NDJSON commits (with `create_pr`), refs, tags, tree listing, paths-info, and file
-resolve with `X-Repo-Commit`, `ETag`, `X-Linked-Etag` and `X-Linked-Size`. Dataset repositories
-only. Git object ids are sha1 of the content as git computes them; commit ids are made up from
-the tree and parent. `tamper()` changes a stored file's bytes behind the metadata's back.
+resolve with `X-Repo-Commit`, `ETag`, `X-Linked-Etag` and `X-Linked-Size`, and with `Range:
+bytes=a-b` (206 and `Content-Range`, as the Hub's storage answers, which `HfFileSystem`'s ranged
+reads need; `reads` records each GET of a file with its range). Dataset repositories only. Git
+object ids are sha1 of the content as git computes them; commit ids are made up from the tree
+and parent. `tamper()` changes a stored file's bytes behind the metadata's back.
 """
 
 from __future__ import annotations
@@ -105,6 +107,8 @@ class FakeHub:
         self.tampered: tuple[str, str, bytes] | None = None
         self.drop: set[str] = set()
         """Paths a commit silently loses (a broken server), to test verification."""
+        self.reads: list[tuple[str, str, int, int]] = []
+        """(repo id, path, first byte, bytes sent) of every file GET through resolve."""
         self.base = ""
 
     def tamper(self, repo_id: str, path: str, data: bytes) -> None:
@@ -400,11 +404,32 @@ class Handler(BaseHTTPRequestHandler):
         if path not in files:
             raise HubError(404, f"Entry not found: {path}", "EntryNotFound")
         entry = self._entry(path, files[path])
-        headers = {"X-Repo-Commit": sha, "ETag": f'"{entry["oid"]}"'}
+        headers = {"X-Repo-Commit": sha, "ETag": f'"{entry["oid"]}"', "Accept-Ranges": "bytes"}
         if "lfs" in entry:
             headers["X-Linked-Etag"] = f'"{entry["lfs"]["oid"]}"'
             headers["X-Linked-Size"] = str(entry["size"])
-        self._send(200, self.hub.served(repo_id, path, files[path]), headers)
+        data = self.hub.served(repo_id, path, files[path])
+        status, first, body = 200, 0, data
+        wanted = self.headers.get("Range")
+        if wanted:
+            first, last = _byte_range(wanted, len(data))
+            if first >= len(data):
+                raise HubError(416, f"Range {wanted} not satisfiable")
+            status, body = 206, data[first : last + 1]
+            headers["Content-Range"] = f"bytes {first}-{first + len(body) - 1}/{len(data)}"
+        if self.command == "GET":
+            self.hub.reads.append((repo_id, path, first, len(body)))
+        self._send(status, body, headers)
+
+
+def _byte_range(header: str, size: int) -> tuple[int, int]:
+    """(first, last) byte of `Range: bytes=a-b`, `bytes=a-` or `bytes=-n` (one range only)."""
+    spec = header.strip().removeprefix("bytes=").split(",")[0].strip()
+    start, _, end = spec.partition("-")
+    if not start:
+        n = int(end)
+        return max(0, size - n), size - 1
+    return int(start), min(int(end), size - 1) if end else size - 1
 
 
 class Server(ThreadingHTTPServer):

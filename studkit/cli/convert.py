@@ -1,8 +1,13 @@
-"""`studkit convert INPUT... [-o DIR]`: recordings to a dataset version."""
+"""`studkit convert INPUT... [-o DIR]`: recordings to a dataset version.
+
+INPUTs and `-o` are paths or fsspec URLs (`s3://bucket/bags/`); click.Path would fold the `//`
+of a URL, so they are taken as strings and every non-URL becomes a Path.
+"""
 
 from __future__ import annotations
 
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 import click
@@ -10,14 +15,17 @@ import click
 from studkit.cli.options import auto_profile_options, resolve_profile
 from studkit.convert import ConvertOptions, convert
 from studkit.errors import UsageError
+from studkit.executors import EXECUTORS
 from studkit.format.shards import DEFAULT_MAX_SHARD_ROWS
 from studkit.instances import DEFAULT_LENGTH
 from studkit.recording import SampleOptions
 from studkit.samples import SyncMethod
 from studkit.sources.base import TimeSource
-from studkit.sources.discover import discover
-from studkit.sources.registry import default_profile
+from studkit.sources.discover import RecordingInput, discover
+from studkit.sources.fetch import local_copy
+from studkit.sources.registry import PROFILE_CHOOSERS, default_profile
 from studkit.splits import DEFAULT_BLOCK, SplitMethod, SplitSettings
+from studkit.store import is_url
 
 
 def _ratios(text: str) -> tuple[float, float, float]:
@@ -32,14 +40,30 @@ def _ratios(text: str) -> tuple[float, float, float]:
     return parts[0], parts[1], parts[2]
 
 
+def _path_or_url(text: str) -> Path | str:
+    """A URL unchanged, anything else as a local Path."""
+    return text if is_url(text) else Path(text)
+
+
+def _auto_profile(inputs: list[Path | str]) -> str:
+    """The profile the inputs need. Only UCI files and simulator logs are looked into (their
+    column count, their header); one of those behind a URL is fetched for that."""
+    recordings = discover(inputs)
+    with ExitStack() as stack:
+        readable: list[RecordingInput] = [
+            stack.enter_context(local_copy(r)) if r.reader in PROFILE_CHOOSERS else r
+            for r in recordings
+        ]
+        return default_profile(readable)
+
+
 @click.command("convert")
-@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("inputs", nargs=-1, required=True, metavar="INPUT...")
 @click.option(
     "-o",
     "--output",
-    type=click.Path(path_type=Path),
     default=None,
-    help="Dataset folder (default: $STUDKIT_HOME/datasets/NAME/VERSION).",
+    help="Dataset folder or URL (default: $STUDKIT_HOME/datasets/NAME/VERSION).",
 )
 @click.option("--name", default="stud", show_default=True, help="Dataset name.")
 @click.option(
@@ -99,7 +123,26 @@ def _ratios(text: str) -> tuple[float, float, float]:
 )
 @click.option("--max-shard-rows", type=int, default=DEFAULT_MAX_SHARD_ROWS, show_default=True)
 @click.option(
-    "--jobs", type=int, default=1, show_default=True, help="Recordings converted in parallel."
+    "--jobs",
+    type=int,
+    default=1,
+    show_default=True,
+    help="Recordings converted in parallel (local processes, or the CPUs of a local Ray).",
+)
+@click.option(
+    "--executor",
+    type=click.Choice(EXECUTORS),
+    default="local",
+    show_default=True,
+    help="Where recordings convert: local processes, or Ray tasks (needs studkit[ray]).",
+)
+@click.option(
+    "--address",
+    default=None,
+    help=(
+        "Ray cluster to join with --executor ray: auto (RAY_ADDRESS or the local `ray start`) "
+        "or HOST:PORT; default: start a local Ray with --jobs CPUs."
+    ),
 )
 @click.option("--overwrite", is_flag=True, help="Replace an existing dataset version.")
 @click.option(
@@ -115,8 +158,8 @@ def _ratios(text: str) -> tuple[float, float, float]:
 )
 @click.option("--release-notes", default="", help="What changed in this version.")
 def command(
-    inputs: tuple[Path, ...],
-    output: Path | None,
+    inputs: tuple[str, ...],
+    output: str | None,
     name: str,
     version: str,
     profile_name: str | None,
@@ -135,6 +178,8 @@ def command(
     block_size: int,
     max_shard_rows: int,
     jobs: int,
+    executor: str,
+    address: str | None,
     overwrite: bool,
     refresh: bool,
     skip_bad: bool,
@@ -142,7 +187,8 @@ def command(
 ) -> None:
     """Convert recordings (ROS bags, legacy STUD CSV, UCI Wall-Following files; files or
     folders, searched recursively) into a dataset."""
-    chosen = profile_name or default_profile(discover(list(inputs)))
+    sources = [_path_or_url(i) for i in inputs]
+    chosen = profile_name or _auto_profile(sources)
     options = ConvertOptions(
         profile=resolve_profile(chosen, sonar_topic, cmd_topic),
         name=name,
@@ -164,18 +210,21 @@ def command(
         ),
         max_shard_rows=max_shard_rows,
         jobs=jobs,
+        executor=executor,
+        address=address,
         overwrite=overwrite,
         refresh=refresh,
         skip_bad=skip_bad,
         release_notes=release_notes,
         progress=sys.stderr.isatty(),
     )
-    result = convert(list(inputs), output, options)
+    target = None if output is None else _path_or_url(output)
+    result = convert(sources, target, options)
     c = result.meta["counts"]
     per = ", ".join(f"{k} {v}" for k, v in c["instances_per_split"].items())
     rejected = sum(c["rejected"].values())
     click.echo(
-        f"wrote {result.path}: {c['instances']} instances ({per}) "
+        f"wrote {result.where}: {c['instances']} instances ({per}) "
         f"from {len(result.meta['sources'])} "
         f"recording(s); scans read {c['scans_read']}, accepted {c['accepted']}, rejected {rejected}"
     )

@@ -1,4 +1,4 @@
-"""`studkit info DIR|NAME`: summarise a dataset."""
+"""`studkit info DIR|NAME|URL`: summarise a dataset (a URL's dataset.json is all that is read)."""
 
 from __future__ import annotations
 
@@ -13,17 +13,19 @@ from studkit.format.metadata import read_metadata
 @click.argument("source")
 @click.option("--json", "as_json", is_flag=True, help="Print dataset.json.")
 def command(source: str, as_json: bool) -> None:
-    """Name, version, profile, splits and counts of a dataset folder or name."""
-    from studkit.loader import resolve_dataset
+    """Name, version, profile, splits and counts of a dataset folder, name or URL."""
+    from studkit.resolve import resolve_source
+    from studkit.store import Location
 
-    root = resolve_dataset(source)
+    root = resolve_source(source)
     meta = read_metadata(root)
+    where = root.url if isinstance(root, Location) else str(root)
     if as_json:
         click.echo(json.dumps(meta, indent=2))
         return
     c = meta["counts"]
     p = meta["profile"]
-    click.echo(f"{meta['name']} {meta['version']}  ({root})")
+    click.echo(f"{meta['name']} {meta['version']}  ({where})")
     click.echo(
         f"  format {meta['format']['version']}, written by studkit {meta['studkit_version']}"
         f" at {meta['created']}"

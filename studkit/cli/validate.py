@@ -1,4 +1,10 @@
-"""`studkit validate DIR|BAG...`: prove a dataset is what it claims, or report recordings' sync."""
+"""`studkit validate DIR|URL|BAG...`: prove a dataset is what it claims, or report recordings'
+sync.
+
+A dataset is a local folder holding dataset.json or the URL of one (`s3://...`,
+`hf://datasets/NS/NAME@REV`, `file://...`; read in place). click.Path would fold the `//` of a
+URL, so the arguments are taken as strings and every non-URL becomes a Path.
+"""
 
 from __future__ import annotations
 
@@ -15,19 +21,21 @@ from studkit.recording import SampleOptions, convert_recording
 from studkit.samples import SyncMethod
 from studkit.sources.base import TimeSource
 from studkit.sources.discover import discover
+from studkit.store import Location, is_url
 
 
-def _validate_dir(root: Path, as_json: bool) -> int:
+def _validate_dir(root: Path | Location, as_json: bool) -> int:
     from studkit.validate import validate_dataset
 
     report = validate_dataset(root)
+    where = root.url if isinstance(root, Location) else str(root)
     if as_json:
         click.echo(json.dumps(report.to_dict(), indent=2))
     else:
         for f in report.findings:
             click.echo(str(f))
         status = "valid" if report.ok else "INVALID"
-        click.echo(f"{root}: {status} ({report.summary_line()})")
+        click.echo(f"{where}: {status} ({report.summary_line()})")
     return 0 if report.ok else 1
 
 
@@ -62,7 +70,7 @@ def _validate_recordings(
 
 
 @click.command("validate")
-@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("inputs", nargs=-1, required=True, metavar="INPUT...")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
 @profile_options
 @click.option("--time-source", type=click.Choice([t.value for t in TimeSource]), default="header")
@@ -71,7 +79,7 @@ def _validate_recordings(
 @click.pass_context
 def command(
     ctx: click.Context,
-    inputs: tuple[Path, ...],
+    inputs: tuple[str, ...],
     as_json: bool,
     profile_name: str,
     sonar_topic: str | None,
@@ -80,9 +88,19 @@ def command(
     sync: str,
     tolerance: float,
 ) -> None:
-    """Check a dataset folder (exit 1 on any violation), or report recordings' sync bias."""
-    datasets = [p for p in inputs if (p / DATASET_JSON).is_file()]
-    if datasets and len(datasets) != len(inputs):
+    """Check a dataset folder or URL (exit 1 on any violation), or report recordings' sync bias."""
+    from studkit.resolve import resolve_source
+
+    datasets: list[Path | Location] = []
+    paths: list[Path] = []
+    for item in inputs:
+        if is_url(item):
+            datasets.append(resolve_source(item))
+        elif (Path(item) / DATASET_JSON).is_file():
+            datasets.append(Path(item))
+        else:
+            paths.append(Path(item))
+    if datasets and paths:
         msg = "give either dataset folders or recordings, not both"
         raise UsageError(msg)
     if datasets:
@@ -91,6 +109,4 @@ def command(
     options = SampleOptions(
         time_source=TimeSource(time_source), sync=SyncMethod(sync), tolerance=tolerance
     )
-    ctx.exit(
-        _validate_recordings(list(inputs), options, (profile_name, sonar_topic, cmd_topic), as_json)
-    )
+    ctx.exit(_validate_recordings(paths, options, (profile_name, sonar_topic, cmd_topic), as_json))

@@ -21,13 +21,19 @@ def write_checksums(root: Path) -> None:
 
 def read_checksums(path: Path) -> dict[str, str]:
     """{relative path: sha256} from a checksum file (raises ValueError on a malformed line)."""
+    return parse_checksums(path.read_text("utf-8"), str(path))
+
+
+def parse_checksums(text: str, where: str) -> dict[str, str]:
+    """{relative path: sha256} from a checksum file's text; `where` names it in the ValueError
+    a malformed line raises."""
     out: dict[str, str] = {}
-    for n, line in enumerate(path.read_text("utf-8").splitlines(), start=1):
+    for n, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
         digest, sep, name = line.partition("  ")
         if not sep or len(digest) != 64:
-            msg = f"{path}: line {n} is not '<sha256>  <path>'"
+            msg = f"{where}: line {n} is not '<sha256>  <path>'"
             raise ValueError(msg)
         out[name.removeprefix("*")] = digest
     return out

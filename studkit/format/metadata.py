@@ -13,6 +13,7 @@ import jsonschema
 
 from studkit.constants import FORMAT_NAME, FORMAT_VERSION, source_date_epoch
 from studkit.errors import DatasetFormatError
+from studkit.store import Location
 
 SUPPORTED_MAJOR = int(FORMAT_VERSION.split(".")[0])
 
@@ -75,22 +76,37 @@ def reject_json_constant(name: str) -> Any:
     raise ValueError(msg)
 
 
-def read_metadata(root: Path, *, validate: bool = True) -> dict[str, Any]:
-    """dataset.json of a dataset folder, checked for format version (and schema if asked)."""
+def read_metadata(root: Path | Location, *, validate: bool = True) -> dict[str, Any]:
+    """dataset.json of a dataset folder (local, or behind a Location), checked for format
+    version (and schema if asked)."""
+    if isinstance(root, Location):
+        where = root.child("dataset.json")
+        try:
+            text = where.read_bytes()
+        except FileNotFoundError as err:
+            msg = f"{root.url}: no dataset.json; not a studkit dataset folder"
+            raise DatasetFormatError(msg) from err
+        return parse_metadata(text, where.url, validate=validate)
     path = root / "dataset.json"
     if not path.is_file():
         msg = f"{root}: no dataset.json; not a studkit dataset folder"
         raise DatasetFormatError(msg)
+    return parse_metadata(path.read_bytes(), str(path), validate=validate)
+
+
+def parse_metadata(data: bytes, where: str, *, validate: bool = True) -> dict[str, Any]:
+    """dataset.json's bytes as a dict, checked for format version (and schema if asked);
+    `where` names the file in messages."""
     try:
-        meta = json.loads(path.read_text("utf-8"), parse_constant=reject_json_constant)
+        meta = json.loads(data.decode("utf-8"), parse_constant=reject_json_constant)
     except (json.JSONDecodeError, UnicodeDecodeError, ValueError) as err:
-        msg = f"{path}: not valid JSON ({err}); the dataset is damaged, convert it again"
+        msg = f"{where}: not valid JSON ({err}); the dataset is damaged, convert it again"
         raise DatasetFormatError(msg) from err
     if not isinstance(meta, dict):
-        msg = f"{path}: not a JSON object"
+        msg = f"{where}: not a JSON object; not a studkit dataset"
         raise DatasetFormatError(msg)
-    check_format_version(meta, str(path))
+    check_format_version(meta, where)
     if validate and (errors := schema_errors(meta)):
-        msg = f"{path}: invalid against schemas/dataset.schema.json: {errors[0]}"
+        msg = f"{where}: invalid against schemas/dataset.schema.json: {errors[0]}"
         raise DatasetFormatError(msg)
     return meta
