@@ -49,6 +49,8 @@ DEFAULT_MAX_RETRIES = 3
 """Ray re-runs a task whose worker died this many times before giving up on it."""
 CONNECT_TIMEOUT_S = 3.0
 """How long the reachability check waits for the cluster's TCP port."""
+JOIN_RETRIES = 5
+"""How many times ray.init asks an address for its cluster before giving up."""
 _START_HINT = "start one with `ray start --head` or check --address"
 _HOST_PORT = re.compile(r"^(?:ray://)?(\[[0-9A-Fa-f:.]+\]|[^:/\s]+):(\d{1,5})$")
 
@@ -106,7 +108,13 @@ def run_map(
 
 
 def import_ray() -> Any:
-    """The `ray` module, or one clear line saying how to install it."""
+    """The `ray` module, or one clear line saying how to install it.
+
+    Joining an address that accepts TCP but is no Ray cluster would make ray.init ask it 20
+    times, a second apart; studkit lets it ask 5 times (RAY_NUM_REDIS_GET_RETRIES, read when Ray
+    is first imported; a value the user set is kept).
+    """
+    os.environ.setdefault("RAY_NUM_REDIS_GET_RETRIES", str(JOIN_RETRIES))
     try:
         import ray
     except ImportError as err:

@@ -124,7 +124,7 @@ def _discover_url(url: str) -> list[RecordingInput]:
     with storage_errors(url):
         loc.fs.invalidate_cache()
         if not loc.exists():
-            raise RecordingError(loc.url, "no such file or folder")
+            raise RecordingError(loc.url, "no such file or folder; check the URL")
         if loc.is_file():
             file = PurePosixPath(loc.path)
             if file.suffix not in READER_BY_SUFFIX:
@@ -159,7 +159,7 @@ def discover(inputs: Sequence[Path | str]) -> list[RecordingInput]:
             continue
         given = Path(item)
         if not given.exists():
-            raise RecordingError(str(given), "no such file or folder")
+            raise RecordingError(str(given), "no such file or folder; check the path")
         if given.is_file() or _is_ros2_folder(given):
             if given.is_file() and given.suffix not in READER_BY_SUFFIX:
                 raise RecordingError(str(given), _unknown_type(given.suffix))
