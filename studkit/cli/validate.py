@@ -3,24 +3,24 @@ sync.
 
 A dataset is a local folder holding dataset.json or the URL of one (`s3://...`,
 `hf://datasets/NS/NAME@REV`, `file://...`; read in place). click.Path would fold the `//` of a
-URL, so the arguments are taken as strings and every non-URL becomes a Path.
+URL, so the arguments are taken as strings and every non-URL becomes a Path. The checks are
+:mod:`studkit.validate` (datasets) and :mod:`studkit.validate.recordings` (recordings); this
+module sorts the arguments and prints the results.
 """
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 import click
 
 from studkit.cli.options import profile_options, resolve_profile
 from studkit.errors import UsageError
 from studkit.format.layout import DATASET_JSON
-from studkit.recording import SampleOptions, convert_recording
+from studkit.recording import SampleOptions
 from studkit.samples import SyncMethod
 from studkit.sources.base import TimeSource
-from studkit.sources.discover import discover
 from studkit.store import Location, is_url
 
 
@@ -45,11 +45,9 @@ def _validate_recordings(
     profile_args: tuple[str, str | None, str | None],
     as_json: bool,
 ) -> int:
-    profile = resolve_profile(*profile_args)
-    entries: list[dict[str, Any]] = []
-    for rec in discover(inputs):
-        result = convert_recording(rec, profile, options)
-        entries.append(result.report(options.tolerance))
+    from studkit.validate.recordings import validate_recordings
+
+    entries = validate_recordings(inputs, resolve_profile(*profile_args), options)
     code = 0 if all(e["instances"] > 0 for e in entries) else 1
     if as_json:
         click.echo(json.dumps(entries, indent=2))
