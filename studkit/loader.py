@@ -320,6 +320,7 @@ class StudDataset:
         rank: int | None = None,
         world_size: int | None = None,
         buffer: int | None = None,
+        even: str | None = None,
     ) -> Any:
         """This split as a torch Dataset of (x, y) tensors (torch imported lazily).
 
@@ -328,14 +329,15 @@ class StudDataset:
         each DataLoader worker of each rank reads its own shards, so every instance is read once
         per epoch; `shuffle` (default True) shuffles shards and rows seeded by `seed` (default 0)
         and the epoch, and mixes within `buffer` instances (default 4096); `rank` / `world_size`
-        default to torch.distributed's. Call its `set_epoch(epoch)` before each epoch.
+        default to torch.distributed's; `even="drop"` / `"pad"` gives every rank the same count
+        (for DistributedDataParallel). Call its `set_epoch(epoch)` before each epoch.
         """
         try:
             importlib.import_module("torch.utils.data")
         except ImportError as err:
             msg = f"StudDataset.torch() needs PyTorch, which is not installed: {TORCH_HINT}"
             raise MissingDependencyError(msg) from err
-        asked = (shuffle, seed, rank, world_size, buffer)
+        asked = (shuffle, seed, rank, world_size, buffer, even)
         if all(v is None for v in asked):
             return _torch_class()(self)
         from studkit.parallel import iterable_class
@@ -347,6 +349,7 @@ class StudDataset:
             rank=rank,
             world_size=world_size,
             buffer=buffer,
+            even=even,
         )
 
     def to_ray(self) -> Any:
@@ -420,12 +423,15 @@ class StudDataset:
         return self._split_arrays()
 
     def _open(self, index: int, rows: I64 | None = None) -> None:
-        """Load a shard's ranges and newest labels into the split's arrays.
+        """Load a shard's ranges and newest labels into the split's arrays: all of it, or with
+        `rows` (positions in the shard) the row groups holding them that are not loaded yet.
 
-        A local shard is read whole, memory-mapped. A remote one is fetched whole, verified
-        against checksums.sha256 and parsed from memory when `rows` is None or its rows lie in
-        every row group of the shard (counting those loaded before); otherwise only the footer
-        and the row groups holding `rows` (positions in the shard) not loaded yet are read.
+        A local shard is read memory-mapped. A remote one is fetched whole, verified against
+        checksums.sha256 and parsed from memory when `rows` is None or its rows lie in every row
+        group of the shard (counting those loaded before); otherwise only the footer and the
+        needed row groups are read, by ranged requests. The loader's own reads pass `rows` only
+        for remote shards; :mod:`studkit.parallel` passes them for a block of a shard that other
+        readers share, local or remote.
         """
         shard = self._shards[index]
         if shard.loaded:
@@ -435,18 +441,13 @@ class StudDataset:
         if not file.remote:
             pf = file.local()
             self._check(shard, pf, columns)
-            self._fill(shard, pf, None, ids=False)
+            need = None if rows is None else _needed_groups(pf.metadata, shard, rows)
+            if need != []:
+                self._fill(shard, pf, need, ids=False)
             return
-        need: list[int] | None = None
-        if rows is not None and not file.small:
-            counts = _group_rows(file.footer(), shard)
-            starts = np.cumsum(counts) - counts
-            touched = np.unique(np.searchsorted(starts, rows, side="right") - 1)
-            if touched.size < len(counts):
-                done = shard.groups
-                need = [int(g) for g in touched if done is None or not done[g]]
-                if not need:
-                    return
+        need = None if rows is None or file.small else _needed_groups(file.footer(), shard, rows)
+        if need == []:
+            return
         if need is None:
             pf = file.whole()
             self._check(shard, pf, [*columns, "instance_id"])
@@ -526,6 +527,18 @@ def _group_rows(metadata: pq.FileMetaData, shard: _Shard) -> list[int]:
         msg = f"{shard.url}: row groups hold {sum(counts)} rows, the footer says {shard.rows}"
         raise DatasetFormatError(msg)
     return counts
+
+
+def _needed_groups(metadata: pq.FileMetaData, shard: _Shard, rows: I64) -> list[int] | None:
+    """The row groups holding `rows` not loaded yet; None when `rows` touch every row group of
+    the shard (read it whole), [] when those they touch are all loaded."""
+    counts = _group_rows(metadata, shard)
+    starts = np.cumsum(counts) - counts
+    touched = np.unique(np.searchsorted(starts, rows, side="right") - 1)
+    if touched.size == len(counts):
+        return None
+    done = shard.groups
+    return [int(g) for g in touched if done is None or not done[g]]
 
 
 def _is_ranges_type(typ: pa.DataType, length: int, n: int) -> bool:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import pickle
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,7 @@ from test_loader import Truth, write_dataset
 
 from studkit.errors import UsageError
 from studkit.loader import load
-from studkit.parallel import shard_plan, window_shuffle
+from studkit.parallel import rank_length, shard_plan, window_shuffle
 
 SIZES = [[], [0], [1], [7], [5, 0, 3], [100, 1, 37, 64], [10] * 9, [3, 200], [4096, 4096, 17]]
 
@@ -31,6 +32,15 @@ def _all_readers(
     return out
 
 
+def _rank_rows(
+    sizes: list[int], world_size: int, num_workers: int, **kw: Any
+) -> list[list[tuple[int, int]]]:
+    """(shard, row) pairs of every rank, its workers' plans concatenated."""
+    readers = _all_readers(sizes, world_size, num_workers, **kw)
+    per_rank = [readers[r * num_workers : (r + 1) * num_workers] for r in range(world_size)]
+    return [list(itertools.chain.from_iterable(workers)) for workers in per_rank]
+
+
 @pytest.mark.parametrize("sizes", SIZES)
 @pytest.mark.parametrize(("world_size", "num_workers"), [(1, 1), (1, 2), (2, 1), (2, 3), (4, 4)])
 @pytest.mark.parametrize("shuffle", [False, True])
@@ -43,8 +53,15 @@ def test_plan_covers_every_row_once(
     again = _all_readers(sizes, world_size, num_workers, epoch=3, seed=11, shuffle=shuffle)
     assert again == readers  # deterministic: every rank computes the same plan
     counts = [len(r) for r in readers]
-    if sum(sizes) >= world_size * num_workers and len(sizes) < world_size * num_workers:
-        assert min(counts) > 0  # fewer shards than readers: blocks keep every reader busy
+    assert max(counts) - min(counts) <= 1  # readers balanced to one instance
+    if sum(sizes) >= world_size * num_workers:
+        assert min(counts) > 0  # every reader busy, even with fewer shards than readers
+    ranks = _rank_rows(sizes, world_size, num_workers, epoch=3, seed=11, shuffle=shuffle)
+    one = _rank_rows(sizes, world_size, 1, epoch=3, seed=11, shuffle=shuffle)
+    for r in range(world_size):
+        # a rank's instances, hence len(), do not depend on its worker count
+        assert sorted(ranks[r]) == sorted(one[r])
+        assert len(ranks[r]) == rank_length(sizes, rank=r, world_size=world_size)
     if not shuffle:
         for reader in readers:
             assert all(a < b for a, b in itertools.pairwise(reader))  # shard order, row order
@@ -60,15 +77,67 @@ def test_plan_balance_and_blocks() -> None:
     assert [len(p) for p in plans] == [1, 1, 1, 1]
     blocks = sorted((int(p[0][1][0]), p[0][1].size) for p in plans)
     assert blocks == [(0, 250), (250, 250), (500, 250), (750, 250)]
-    # whole shards when there are enough: a reader's rows never split a shard
-    sizes = [300, 200, 100, 100, 100, 50]
-    for seed in range(5):
-        plans = [shard_plan(sizes, rank=r, world_size=3, seed=seed) for r in range(3)]
-        assert sorted(s for p in plans for s, _ in p) == list(range(6))
-        for p in plans:
-            assert all(rows.size == sizes[s] for s, rows in p)
+    # many shards: each reader reads runs of whole shards; only the shards at the cuts between
+    # readers (and, shuffled, the one at the sequence's random start) are shared
+    sizes = [300, 200, 100, 100, 100, 50, 70, 80, 10]
+    for seed, (world_size, num_workers) in itertools.product(range(5), [(3, 1), (2, 2)]):
+        readers = world_size * num_workers
+        plans = [
+            shard_plan(
+                sizes, rank=r, world_size=world_size, worker=w, num_workers=num_workers, seed=seed
+            )
+            for r in range(world_size)
+            for w in range(num_workers)
+        ]
+        owners = Counter(s for p in plans for s, _ in p)
+        assert sorted(owners) == list(range(len(sizes)))
+        assert sum(1 for n in owners.values() if n > 1) <= readers
+        assert sum(owners.values()) - len(sizes) <= readers
         loads = [sum(rows.size for _, rows in p) for p in plans]
-        assert max(loads) - min(loads) <= max(sizes)
+        assert max(loads) - min(loads) <= 1
+        for p in plans:
+            for s, rows in p:
+                runs = np.sort(rows)
+                gaps = int((np.diff(runs) != 1).sum())
+                assert gaps == 0 or (gaps == 1 and runs[0] == 0 and runs[-1] == sizes[s] - 1)
+
+
+@pytest.mark.parametrize("sizes", SIZES)
+@pytest.mark.parametrize(("world_size", "num_workers"), [(2, 1), (2, 3), (3, 2), (4, 4)])
+@pytest.mark.parametrize("shuffle", [False, True])
+def test_plan_even(sizes: list[int], world_size: int, num_workers: int, shuffle: bool) -> None:
+    total = sum(sizes)
+    every = [(s, r) for s, n in enumerate(sizes) for r in range(n)]  # split order
+    kw: dict[str, Any] = {"epoch": 2, "seed": 7, "shuffle": shuffle}
+    for even in ("drop", "pad"):
+        ranks = _rank_rows(sizes, world_size, num_workers, even=even, **kw)
+        want = total // world_size if even == "drop" else -(-total // world_size)
+        assert [len(r) for r in ranks] == [want] * world_size  # equal steps on every rank
+        for r in range(world_size):
+            assert rank_length(sizes, rank=r, world_size=world_size, even=even) == want
+            one = _rank_rows(sizes, world_size, 1, even=even, **kw)
+            assert sorted(ranks[r]) == sorted(one[r])  # independent of the worker count
+        seen = Counter(p for rank in ranks for p in rank)
+        if even == "drop":
+            assert max(seen.values(), default=1) == 1  # at most once
+            assert len(every) - len(seen) == total % world_size  # fewer than world_size dropped
+            if not shuffle:  # the split's last instances, as DistributedSampler drops them
+                assert sorted(seen) == every[: world_size * want]
+        else:
+            assert sorted(seen) == every  # at least once
+            if not shuffle:  # wrapping round to the split's first instances
+                assert seen == Counter(every[p % total] for p in range(world_size * want))
+            elif total >= world_size:
+                assert max(seen.values()) <= 2
+
+
+def test_even_drops_other_instances_each_epoch() -> None:
+    dropped = set()
+    for epoch in range(8):
+        ranks = _rank_rows([537], 2, 2, even="drop", epoch=epoch, seed=1)
+        (missing,) = set(range(537)) - {r for rank in ranks for _, r in rank}
+        dropped.add(missing)
+    assert len(dropped) >= 6  # the plan's random start moves the dropped instance
 
 
 def test_plan_shuffles_by_seed_and_epoch() -> None:
@@ -109,6 +178,7 @@ def test_window_shuffle() -> None:
         {"num_workers": 0},
         {"epoch": -1},
         {"rank": True, "world_size": 2},
+        {"even": "yes"},
     ],
 )
 def test_plan_refuses_bad_arguments(kw: dict[str, Any]) -> None:
@@ -128,19 +198,27 @@ def sharded(tmp_path_factory: pytest.TempPathFactory) -> Truth:
     return write_dataset(root, rows={"train": 537, "validation": 20, "test": 20}, shard_rows=100)
 
 
-def _read(tds: Any, torch: Any, num_workers: int) -> tuple[list[int], Any, Any]:
-    loader = torch.utils.data.DataLoader(tds, batch_size=32, num_workers=num_workers)
+def _drain(loader: Any, torch: Any) -> tuple[list[int], Any, Any]:
+    """One epoch of `loader`: instance numbers (decoded from x), x, y."""
     xs, ys = [], []
     for xb, yb in loader:  # copied out of the workers' shared memory at once
         xs.append(xb.numpy().copy())
         ys.append(yb.numpy().copy())
         del xb, yb
-    del loader
     # drop the weak references to the workers' (now freed) shared memory at once, not at exit
     torch.multiprocessing.reductions.shared_cache.free_dead_references()
+    if not xs:
+        return [], np.zeros(0, np.float32), np.zeros(0, np.float32)
     x, y = np.concatenate(xs), np.concatenate(ys)
     g = (x[:, 0] // 10000).astype(np.int64).tolist()  # ranges encode the instance number
     return g, x, y
+
+
+def _read(tds: Any, torch: Any, num_workers: int, **kw: Any) -> tuple[list[int], Any, Any]:
+    loader = torch.utils.data.DataLoader(tds, batch_size=32, num_workers=num_workers, **kw)
+    out = _drain(loader, torch)
+    del loader
+    return out
 
 
 def test_workers_and_ranks_read_every_instance_once(sharded: Truth) -> None:
@@ -155,6 +233,7 @@ def test_workers_and_ranks_read_every_instance_once(sharded: Truth) -> None:
         tds = ds.torch(shuffle=True, seed=3, rank=rank, world_size=2, buffer=50)
         assert isinstance(tds, torch.utils.data.IterableDataset)
         g, x, y = _read(tds, torch, num_workers=2)
+        assert len(g) == len(tds)
         index = [g_to_index[v] for v in g]
         seen.extend(index)
         orders.append(index)
@@ -166,6 +245,79 @@ def test_workers_and_ranks_read_every_instance_once(sharded: Truth) -> None:
     mapped = ds.torch()
     i = orders[0][0]
     np.testing.assert_array_equal(mapped[i][0].numpy(), want_x[i])
+
+
+@pytest.mark.parametrize("even", ["drop", "pad"])
+def test_even_ranks_with_workers(sharded: Truth, even: str) -> None:
+    """DDP: 2 ranks x 2 workers yield the same count; 537 instances, so one is dropped or one
+    read twice."""
+    torch = pytest.importorskip("torch")
+    ds = load(sharded.root, view="1d")
+    want_x, want_y = ds.arrays()
+    g_to_index = {int(g): i for i, g in enumerate(sharded.g["train"])}
+    counts, seen = [], Counter[int]()
+    for rank in range(2):
+        tds = ds.torch(seed=5, rank=rank, world_size=2, even=even)
+        tds.set_epoch(2)
+        g, x, y = _read(tds, torch, num_workers=2)
+        index = [g_to_index[v] for v in g]
+        np.testing.assert_array_equal(x, want_x[index])
+        np.testing.assert_array_equal(y, want_y[index])
+        assert len(set(index)) == len(index)  # a rank never reads an instance twice
+        counts.append(len(index))
+        assert len(tds) == len(index)
+        seen.update(index)
+    if even == "drop":
+        assert counts == [268, 268]
+        assert max(seen.values()) == 1 and len(seen) == 536  # at most once; one dropped
+    else:
+        assert counts == [269, 269]
+        assert set(seen) == set(range(537)) and sum(seen.values()) == 538  # one read twice
+
+
+@pytest.mark.parametrize("num_workers", [0, 1, 2])
+def test_len_is_what_a_rank_yields(
+    tmp_path_factory: pytest.TempPathFactory, sharded: Truth, num_workers: int
+) -> None:
+    torch = pytest.importorskip("torch")
+    one = tmp_path_factory.getbasetemp() / "one-shard"
+    if not one.exists():  # fewer shards than readers: blocks
+        write_dataset(one, rows={"train": 203}, shard_rows=1000)
+    for root, world_size in [(sharded.root, 2), (one, 3)]:
+        ds = load(root, view="1d")
+        total = 0
+        for rank in range(world_size):
+            tds = ds.torch(seed=2, rank=rank, world_size=world_size)
+            g, _, _ = _read(tds, torch, num_workers=num_workers)
+            assert len(g) == len(tds)
+            total += len(g)
+        assert total == len(ds)
+
+
+@pytest.mark.parametrize("context", [None, "spawn"])
+def test_persistent_workers_see_set_epoch(sharded: Truth, context: str | None) -> None:
+    torch = pytest.importorskip("torch")
+    ds = load(sharded.root, view="1d")
+    tds = ds.torch(seed=8, rank=1, world_size=2, buffer=64)
+    loader = torch.utils.data.DataLoader(
+        tds,
+        batch_size=32,
+        num_workers=2,
+        persistent_workers=True,
+        multiprocessing_context=context,
+    )
+    first, _, _ = _drain(loader, torch)
+    tds.set_epoch(1)
+    second, _, y = _drain(loader, torch)
+    del loader
+    assert second != first and len(second) == len(first) == len(tds)  # a new plan
+    fresh = ds.torch(seed=8, rank=1, world_size=2, buffer=64)
+    assert _read(fresh, torch, num_workers=2)[0] == first
+    fresh.set_epoch(1)
+    assert _read(fresh, torch, num_workers=2)[0] == second  # what a new loader reads
+    np.testing.assert_array_equal(
+        y, np.asarray([sharded.angular(v, 47) for v in second], np.float32)
+    )
 
 
 def test_set_epoch_reshuffles(sharded: Truth) -> None:
@@ -192,15 +344,24 @@ def test_in_order_and_pickled(sharded: Truth) -> None:
     again = pickle.loads(pickle.dumps(tds))  # what spawned DataLoader workers receive
     assert type(again).__name__ == "TorchStudIterable"
     assert _read(again, torch, num_workers=0)[0] == g
+    shuffled = ds.torch(seed=2, rank=0, world_size=1)
+    shuffled.set_epoch(3)
+    copy = pickle.loads(pickle.dumps(shuffled))  # a plain pickle copies the epoch
+    assert copy.epoch == 3
+    copy.set_epoch(4)
+    assert shuffled.epoch == 3
     assert type(ds.torch()).__name__ == "TorchStudDataset"  # map-style stays the default
     with pytest.raises(UsageError, match="both rank and world_size"):
         ds.torch(rank=0)
+    with pytest.raises(UsageError, match="even"):
+        ds.torch(even="yes")
 
 
 def test_one_shard_across_ranks(tmp_path: Path) -> None:
-    """Fewer shards than readers: blocks of one shard, still each instance once."""
+    """Fewer shards than readers: blocks of one shard, still each instance once, each reader
+    decoding only the row groups (of 64 rows) holding its block."""
     torch = pytest.importorskip("torch")
-    truth = write_dataset(tmp_path / "ds", rows={"train": 90}, shard_rows=1000)
+    truth = write_dataset(tmp_path / "ds", rows={"train": 1000}, shard_rows=1000)
     ds = load(truth.root, view="1d")
     seen: list[int] = []
     for rank in range(2):
@@ -208,3 +369,14 @@ def test_one_shard_across_ranks(tmp_path: Path) -> None:
         assert g
         seen.extend(g)
     assert sorted(seen) == truth.g["train"].tolist()
+    first = int(truth.g["train"][0])
+    for rank in range(4):
+        fresh = load(truth.root, view="1d")
+        g, x, _ = _read(fresh.torch(seed=4, rank=rank, world_size=4), torch, num_workers=0)
+        assert len(g) == 250
+        want = np.stack([truth.ranges(v)[-12:].reshape(-1) for v in g])
+        np.testing.assert_array_equal(x, want)
+        groups = fresh._shards[0].groups
+        assert groups is not None and not fresh._shards[0].loaded
+        touched = np.unique((np.asarray(g) - first) // 64)
+        assert np.flatnonzero(groups).tolist() == touched.tolist()  # only its own row groups
