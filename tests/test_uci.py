@@ -216,3 +216,16 @@ def test_profile_choice_refuses_mixed_inputs(tmp_path: Path) -> None:
     result = run("convert", a, "-o", out, "--profile", "p3dx")
     assert_one_line_error(result, str(a), "continuous labels")
     assert not out.exists()
+
+
+def test_validate_recordings_chooses_the_profile_as_convert_does(tmp_path: Path) -> None:
+    """`studkit validate FILE.data` reads a UCI file with the scitos profile its columns need
+    (60 synthetic rows: all accepted, 60 - 48 + 1 = 13 instances), as convert would."""
+    src = tmp_path / "sensor_readings_4.data"
+    _synthetic(src)
+    result = run("validate", src, "--json")
+    assert result.exit_code == 0, (result.output, result.exception)
+    (entry,) = json.loads(result.output)
+    assert entry["scans_read"] == 60 and entry["accepted"] == 60
+    assert entry["instances"] == 60 - 48 + 1
+    assert_one_line_error(run("validate", src, "--profile", "p3dx"), str(src), "class-labelled")

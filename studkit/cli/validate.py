@@ -15,7 +15,7 @@ from pathlib import Path
 
 import click
 
-from studkit.cli.options import profile_options, resolve_profile
+from studkit.cli.options import auto_profile_options, resolve_profile
 from studkit.errors import UsageError
 from studkit.format.layout import DATASET_JSON
 from studkit.recording import SampleOptions
@@ -42,12 +42,16 @@ def _validate_dir(root: Path | Location, as_json: bool) -> int:
 def _validate_recordings(
     inputs: list[Path],
     options: SampleOptions,
-    profile_args: tuple[str, str | None, str | None],
+    profile_args: tuple[str | None, str | None, str | None],
     as_json: bool,
 ) -> int:
+    from studkit.sources.discover import discover
+    from studkit.sources.registry import default_profile
     from studkit.validate.recordings import validate_recordings
 
-    entries = validate_recordings(inputs, resolve_profile(*profile_args), options)
+    name, sonar_topic, cmd_topic = profile_args
+    chosen = name or default_profile(discover(list(inputs)))  # as `convert` chooses
+    entries = validate_recordings(inputs, resolve_profile(chosen, sonar_topic, cmd_topic), options)
     code = 0 if all(e["instances"] > 0 for e in entries) else 1
     if as_json:
         click.echo(json.dumps(entries, indent=2))
@@ -70,7 +74,7 @@ def _validate_recordings(
 @click.command("validate")
 @click.argument("inputs", nargs=-1, required=True, metavar="INPUT...")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
-@profile_options
+@auto_profile_options
 @click.option("--time-source", type=click.Choice([t.value for t in TimeSource]), default="header")
 @click.option("--sync", type=click.Choice([s.value for s in SyncMethod]), default="nearest")
 @click.option("--tolerance", type=float, default=0.1)
@@ -79,7 +83,7 @@ def command(
     ctx: click.Context,
     inputs: tuple[str, ...],
     as_json: bool,
-    profile_name: str,
+    profile_name: str | None,
     sonar_topic: str | None,
     cmd_topic: str | None,
     time_source: str,
