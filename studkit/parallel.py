@@ -258,7 +258,7 @@ def iterable_class() -> type:
             self.buffer = DEFAULT_BUFFER if buffer is None else buffer
             self.even = even
             self._epoch = _SharedEpoch()
-            self._sizes = np.diff(source._offsets).tolist()
+            self._sizes = np.diff(source._shardset.offsets).tolist()
 
         @property
         def epoch(self) -> int:
@@ -290,7 +290,7 @@ def iterable_class() -> type:
             return self._indices(self.plan(worker, num_workers), worker, num_workers)
 
         def _indices(self, plan: list[Unit], worker: int, num_workers: int) -> I64:
-            offsets = self.source._offsets
+            offsets = self.source._shardset.offsets
             parts = [offsets[s] + rows for s, rows in plan]
             idx = np.concatenate(parts) if parts else np.zeros(0, np.int64)
             if self.shuffle:
@@ -318,8 +318,9 @@ def iterable_class() -> type:
             # request and verified); a block of a shard shared with other readers loads only
             # the row groups holding the block's rows.
             src = self.source
+            shards = src._shardset
             units = dict(plan)
-            offsets = src._offsets
+            offsets = shards.offsets
             ready: set[int] = set()
             for a in range(0, idx.size, _CHUNK):
                 chunk = idx[a : a + _CHUNK]
@@ -327,9 +328,9 @@ def iterable_class() -> type:
                 for s in np.unique(which).tolist():
                     if s not in ready:
                         rows = units[s]
-                        src._open(s, None if rows.size == self._sizes[s] else rows)
+                        shards.open(s, None if rows.size == self._sizes[s] else rows)
                         ready.add(s)
-                ranges, labels = src._split_arrays()
+                ranges, labels = shards.arrays()
                 xs = src.spec.transform_tail(ranges[chunk])
                 ys = np.ascontiguousarray(labels[chunk])
                 tx, ty = torch.from_numpy(xs), torch.from_numpy(ys)

@@ -18,7 +18,7 @@ from typing import IO, Any
 
 from studkit.errors import MissingDependencyError, StorageError, StudkitError
 
-__all__ = ["Location", "is_url", "locate", "storage_errors"]
+__all__ = ["Location", "is_url", "locate", "shown", "storage_errors"]
 
 READ_CHUNK = 1 << 20
 """Bytes per read when a file is streamed (hashing)."""
@@ -155,6 +155,11 @@ class Location:
                 if not chunk:
                     return
                 yield chunk
+
+
+def shown(where: Path | Location) -> str:
+    """A local path or a Location as text for messages: the path, or the URL."""
+    return where.url if isinstance(where, Location) else str(where)
 
 
 def locate(url: str, **storage_options: Any) -> Location:

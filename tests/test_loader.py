@@ -25,7 +25,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import studkit
-import studkit.loader as loader_module
+from studkit import torchdata
 from studkit.convert import ConvertOptions, convert
 from studkit.errors import (
     DatasetFormatError,
@@ -516,7 +516,7 @@ def test_torch_glue_with_a_stand_in(toy: Truth, monkeypatch: pytest.MonkeyPatch)
     utils.data = data  # type: ignore[attr-defined]
     for name, mod in (("torch", fake), ("torch.utils", utils), ("torch.utils.data", data)):
         monkeypatch.setitem(sys.modules, name, mod)
-    loader_module._torch_class.cache_clear()
+    torchdata.torch_class.cache_clear()
     try:
         tds = load(toy.root, view="1d").torch()
         assert isinstance(tds, data.Dataset) and len(tds) == 237
@@ -530,7 +530,7 @@ def test_torch_glue_with_a_stand_in(toy: Truth, monkeypatch: pytest.MonkeyPatch)
         again = pickle.loads(pickle.dumps(tds))
         assert type(again).__name__ == "TorchStudDataset" and len(again) == 237
     finally:
-        loader_module._torch_class.cache_clear()
+        torchdata.torch_class.cache_clear()
 
 
 def test_torch_dataset(toy: Truth) -> None:

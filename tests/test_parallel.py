@@ -376,7 +376,7 @@ def test_one_shard_across_ranks(tmp_path: Path) -> None:
         assert len(g) == 250
         want = np.stack([truth.ranges(v)[-12:].reshape(-1) for v in g])
         np.testing.assert_array_equal(x, want)
-        groups = fresh._shards[0].groups
-        assert groups is not None and not fresh._shards[0].loaded
+        groups = fresh._shardset.shards[0].groups
+        assert groups is not None and not fresh._shardset.shards[0].loaded
         touched = np.unique((np.asarray(g) - first) // 64)
         assert np.flatnonzero(groups).tolist() == touched.tolist()  # only its own row groups

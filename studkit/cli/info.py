@@ -15,11 +15,11 @@ from studkit.format.metadata import read_metadata
 def command(source: str, as_json: bool) -> None:
     """Name, version, profile, splits and counts of a dataset folder, name or URL."""
     from studkit.resolve import resolve_source
-    from studkit.store import Location
+    from studkit.store import shown
 
     root = resolve_source(source)
     meta = read_metadata(root)
-    where = root.url if isinstance(root, Location) else str(root)
+    where = shown(root)
     if as_json:
         click.echo(json.dumps(meta, indent=2))
         return

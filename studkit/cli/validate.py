@@ -21,14 +21,14 @@ from studkit.format.layout import DATASET_JSON
 from studkit.recording import SampleOptions
 from studkit.samples import SyncMethod
 from studkit.sources.base import TimeSource
-from studkit.store import Location, is_url
+from studkit.store import Location, is_url, shown
 
 
 def _validate_dir(root: Path | Location, as_json: bool) -> int:
     from studkit.validate import validate_dataset
 
     report = validate_dataset(root)
-    where = root.url if isinstance(root, Location) else str(root)
+    where = shown(root)
     if as_json:
         click.echo(json.dumps(report.to_dict(), indent=2))
     else:

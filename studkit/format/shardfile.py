@@ -31,7 +31,7 @@ import pyarrow.parquet as pq
 
 from studkit.errors import ChecksumError, DatasetFormatError
 from studkit.format.layout import CHECKSUMS
-from studkit.store import Location, storage_errors
+from studkit.store import Location, shown, storage_errors
 
 __all__ = ["FOOTER_READ", "ShardFile", "numpy_values"]
 
@@ -54,7 +54,7 @@ class ShardFile:
     @property
     def url(self) -> str:
         """The shard's path or URL, for messages."""
-        return self.where.url if isinstance(self.where, Location) else str(self.where)
+        return shown(self.where)
 
     @property
     def remote(self) -> bool:

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from studkit.store import Location
+from studkit.store import Location, shown
 
 Bools = npt.NDArray[np.bool_]
 
@@ -111,7 +111,7 @@ class ValidationReport:
     def to_dict(self) -> dict[str, Any]:
         """The report as JSON-ready data, for `studkit validate --json`."""
         return {
-            "root": self.root.url if isinstance(self.root, Location) else str(self.root),
+            "root": shown(self.root),
             "ok": self.ok,
             "summary": asdict(self.summary),
             "findings": [f.to_dict() for f in self.findings],
