@@ -30,6 +30,9 @@ if TYPE_CHECKING:
 __all__ = ["to_ray"]
 
 RAY_HINT = "pip install 'studkit[ray]'"
+BATCH_ROWS = 256
+"""Instances per view batch in the Ray tasks: 40 MB of 3-D x at (66, 200). Left to Ray, a batch
+was a whole shard (2.8 GB of 3-D x for 18,000 instances), 2.4x slower to stream."""
 
 
 def _ray_data() -> Any:
@@ -99,6 +102,7 @@ def to_ray(ds: StudDataset) -> Any:
     return read.map_batches(
         _view_batch,
         batch_format="pyarrow",
+        batch_size=BATCH_ROWS,
         zero_copy_batch=True,
         fn_kwargs={
             "spec": ds.spec,
