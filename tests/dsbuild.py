@@ -200,3 +200,16 @@ def shared_samples(root: Path) -> int:
     return len(
         (cov["train"] & cov["validation"]) | (cov["train"] | cov["validation"]) & cov["test"]
     )
+
+
+def newest_1d(root: Path, split: str, length: int = 12) -> tuple[npt.NDArray[Any], Any]:
+    """The 1-D view (newest `length` samples, flattened) and angular label of a split, rebuilt
+    from its shards in dataset.json order with pyarrow alone (not the loader)."""
+    meta = json.loads((root / "dataset.json").read_text("utf-8"))
+    xs, ys = [], []
+    for shard in meta["splits"][split]["shards"]:
+        t = pq.read_table(root / shard["path"], columns=["ranges", "angular"])
+        ranges = np.array(t.column("ranges").to_pylist(), dtype=np.float32)
+        xs.append(ranges[:, -length:, :].reshape(len(ranges), -1))
+        ys.append(np.array(t.column("angular").to_pylist(), dtype=np.float32)[:, -1])
+    return np.concatenate(xs), np.concatenate(ys)

@@ -20,7 +20,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
-from dsbuild import LENGTH, write_recordings
+from dsbuild import LENGTH, newest_1d, write_recordings
 from legacy import write_uci
 from s3server import S3Endpoint
 
@@ -443,18 +443,6 @@ def _rows(ds: Any) -> tuple[np.ndarray[Any, Any], np.ndarray[Any, Any]]:
     return x, y
 
 
-def _newest_1d(root: Path, split: str, length: int) -> tuple[np.ndarray[Any, Any], Any]:
-    """The 1-D view and angular label rebuilt from the shards in dataset.json order."""
-    meta = studkit.load(str(root), view="1d", split=split).info
-    xs, ys = [], []
-    for shard in meta["splits"][split]["shards"]:
-        t = pq.read_table(root / shard["path"], columns=["ranges", "angular"])
-        ranges = np.array(t.column("ranges").to_pylist(), dtype=np.float32)
-        xs.append(ranges[:, -length:, :].reshape(len(ranges), -1))
-        ys.append(np.array(t.column("angular").to_pylist(), dtype=np.float32)[:, -1])
-    return np.concatenate(xs), np.concatenate(ys)
-
-
 @pytest.mark.usefixtures("ray_cluster")
 @pytest.mark.parametrize(
     ("view", "kwargs"),
@@ -474,7 +462,7 @@ def test_to_ray_rows_equal_arrays(local_ds: ConvertResult, view: str, kwargs: An
     np.testing.assert_array_equal(x, want_x)
     np.testing.assert_array_equal(y, want_y)
     if view == "1d":
-        gx, gy = _newest_1d(local_ds.path, "train", 6)
+        gx, gy = newest_1d(local_ds.path, "train", 6)
         np.testing.assert_array_equal(x, gx)
         np.testing.assert_array_equal(y, gy)
 
@@ -486,7 +474,7 @@ def test_to_ray_reads_a_remote_location(
     """A dataset on S3 (`load("s3://...")`) reads through its fsspec filesystem."""
     fs = s3_endpoint.fs()
     fs.put(str(local_ds.path), f"{s3_endpoint.bucket}/ds", recursive=True)
-    want_x, want_y = _newest_1d(local_ds.path, "validation", 12)
+    want_x, want_y = newest_1d(local_ds.path, "validation", 12)
     moved = local_ds.path.with_name("moved-away")
     local_ds.path.rename(moved)  # prove the rows come from S3, not the local folder
     try:

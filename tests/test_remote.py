@@ -25,14 +25,15 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import click
 import huggingface_hub.constants as hf_constants
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner, Result
+from dsbuild import newest_1d
 from groundtruth import CORPUS_BLOCK_SIZE, Corpus
 from hubserver import FakeHub, Server, start
+from legacy import assert_one_line_error
 from s3server import S3Endpoint
 
 import studkit
@@ -72,19 +73,6 @@ def studkit_cli(*args: str | Path) -> Result:
     return CliRunner().invoke(cli, [str(a) for a in args])
 
 
-def one_line_error(result: Result, *fragments: str) -> str:
-    """Exit 2, exactly one line on stderr, no traceback, containing every fragment."""
-    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
-    assert isinstance(result.exception, SystemExit), result.exception
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("studkit: error: "), lines[0]
-    assert "Traceback" not in result.output
-    for f in fragments:
-        assert f in lines[0], (f, lines[0])
-    return lines[0]
-
-
 def local_files(root: Path) -> dict[str, bytes]:
     return {p.relative_to(root).as_posix(): p.read_bytes() for p in root.rglob("*") if p.is_file()}
 
@@ -114,17 +102,6 @@ def options(p3dx: Profile, **kw: Any) -> ConvertOptions:
     """The options of the session's `converted` fixture, changed by `kw`."""
     kw.setdefault("split", SplitSettings(block_size=CORPUS_BLOCK_SIZE))
     return ConvertOptions(profile=p3dx, **kw)
-
-
-def newest_1d(root: Path, split: str, meta: dict[str, Any], length: int = 12) -> Any:
-    """The 1-D view and angular label of a split, rebuilt from the shards with pyarrow alone."""
-    xs, ys = [], []
-    for shard in meta["splits"][split]["shards"]:
-        t = pq.read_table(root / shard["path"], columns=["ranges", "angular"])
-        ranges = np.array(t.column("ranges").to_pylist(), dtype=np.float32)
-        xs.append(ranges[:, -length:, :].reshape(len(ranges), -1))
-        ys.append(np.array(t.column("angular").to_pylist(), dtype=np.float32)[:, -1])
-    return np.concatenate(xs), np.concatenate(ys)
 
 
 def assert_same_data(mine: studkit.StudDataset, theirs: studkit.StudDataset) -> None:
@@ -193,7 +170,7 @@ def test_convert_to_s3_then_load_every_split_and_view(
             assert theirs.url == url and len(theirs) == len(mine)
             assert_same_data(mine, theirs)
         x, y = studkit.load(url, split=split, view="1d").arrays()
-        gx, gy = newest_1d(converted.path, split, converted.meta)
+        gx, gy = newest_1d(converted.path, split)
         np.testing.assert_array_equal(x, gx)
         np.testing.assert_array_equal(y, gy)
 
@@ -423,19 +400,6 @@ def test_failure_while_publishing_leaves_no_dataset(
         studkit.load(url)
 
 
-def _cli_takes_urls() -> bool:
-    from studkit.cli import convert as convert_cli
-
-    out = next(p for p in convert_cli.command.params if p.name == "output")
-    return not isinstance(out.type, click.Path)
-
-
-needs_url_cli = pytest.mark.skipif(
-    not _cli_takes_urls(), reason="`studkit convert -o` does not take URLs in this checkout"
-)
-
-
-@needs_url_cli
 def test_killed_conversion_publishes_nothing(
     corpus: Corpus, s3_endpoint: S3Endpoint, tmp_path: Path
 ) -> None:
@@ -465,7 +429,7 @@ def test_killed_conversion_publishes_nothing(
     assert [k for k in after if k.startswith("stud/1.0.0/")] == []
     with pytest.raises(DatasetNotFoundError, match=rf"no studkit dataset at {url}: it has no"):
         studkit.load(url)
-    one_line_error(studkit_cli("info", url), url, "it has no dataset.json")
+    assert_one_line_error(studkit_cli("info", url), url, "it has no dataset.json")
     # A later conversion is not blocked by the abandoned staging prefix beside the target.
     done = studkit_cli("convert", corpus.root, "-o", url, "--block-size", str(CORPUS_BLOCK_SIZE))
     assert done.exit_code == 0, done.output
@@ -475,7 +439,6 @@ def test_killed_conversion_publishes_nothing(
 # --------------------------------------------------------------------------- bad input
 
 
-@needs_url_cli
 def test_foreign_prefix_is_refused_for_convert(
     corpus: Corpus, s3_endpoint: S3Endpoint, p3dx: Profile
 ) -> None:
@@ -483,7 +446,9 @@ def test_foreign_prefix_is_refused_for_convert(
     fs.pipe_file(f"{s3_endpoint.bucket}/foreign/1.0.0/notes.txt", b"not ours")
     url = f"s3://{s3_endpoint.bucket}/foreign/1.0.0"
     result = studkit_cli("convert", corpus.root, "-o", url)
-    one_line_error(result, url, "holds 1 objects but no dataset.json", "choose an empty prefix")
+    assert_one_line_error(
+        result, url, "holds 1 objects but no dataset.json", "choose an empty prefix"
+    )
     assert keys(s3_endpoint) == ["foreign/1.0.0/notes.txt"]
     with pytest.raises(StorageError, match="not a studkit dataset"):
         convert([corpus.root], url, options(p3dx, overwrite=True))
@@ -496,9 +461,11 @@ def test_foreign_prefix_is_absent_for_readers(s3_endpoint: S3Endpoint) -> None:
     with pytest.raises(DatasetNotFoundError, match=f"no studkit dataset at {url}"):
         studkit.load(url)
     for command in ("info", "validate"):
-        one_line_error(studkit_cli(command, url), url, "it has no dataset.json", "1 other objects")
+        assert_one_line_error(
+            studkit_cli(command, url), url, "it has no dataset.json", "1 other objects"
+        )
     empty = f"s3://{s3_endpoint.bucket}/nothing/here"
-    one_line_error(studkit_cli("info", empty), f"no studkit dataset at {empty}")
+    assert_one_line_error(studkit_cli("info", empty), f"no studkit dataset at {empty}")
 
 
 def test_dataset_json_that_is_not_studkit(s3_endpoint: S3Endpoint) -> None:
@@ -508,7 +475,7 @@ def test_dataset_json_that_is_not_studkit(s3_endpoint: S3Endpoint) -> None:
     url = f"s3://{s3_endpoint.bucket}/other"
     with pytest.raises(DatasetFormatError, match="not a studkit dataset"):
         studkit.load(url)
-    one_line_error(studkit_cli("info", url), f"{url}/dataset.json", "not a studkit dataset")
+    assert_one_line_error(studkit_cli("info", url), f"{url}/dataset.json", "not a studkit dataset")
 
 
 def test_unreachable_endpoint(
@@ -522,14 +489,15 @@ def test_unreachable_endpoint(
         mp.setenv("AWS_MAX_ATTEMPTS", "1")  # no retries: fail at once
         s3fs.S3FileSystem.clear_instance_cache()
         for command in ("info", "validate"):
-            one_line_error(studkit_cli(command, url), url, "cannot reach the storage endpoint")
+            assert_one_line_error(
+                studkit_cli(command, url), url, "cannot reach the storage endpoint"
+            )
         with pytest.raises(StorageError, match="AWS_ENDPOINT_URL"):
             studkit.load(url)
         with pytest.raises(StorageError, match="cannot reach the storage endpoint"):
             convert([corpus.root], f"s3://{s3_endpoint.bucket}/new/1.0.0", options(p3dx))
-        if _cli_takes_urls():
-            result = studkit_cli("convert", corpus.root, "-o", f"s3://{s3_endpoint.bucket}/new")
-            one_line_error(result, "cannot reach the storage endpoint")
+        result = studkit_cli("convert", corpus.root, "-o", f"s3://{s3_endpoint.bucket}/new")
+        assert_one_line_error(result, "cannot reach the storage endpoint")
     s3fs.S3FileSystem.clear_instance_cache()
     assert keys(s3_endpoint, "new") == []
 
@@ -553,20 +521,21 @@ def test_missing_credentials(
         mp.setenv("AWS_CONFIG_FILE", str(tmp_path / "no-config"))
         s3fs.S3FileSystem.clear_instance_cache()
         for command in ("info", "validate"):
-            one_line_error(studkit_cli(command, url), url, "no credentials", "AWS_ACCESS_KEY_ID")
+            assert_one_line_error(
+                studkit_cli(command, url), url, "no credentials", "AWS_ACCESS_KEY_ID"
+            )
         with pytest.raises(StorageError, match="no credentials"):
             studkit.load(url)
         with pytest.raises(StorageError, match="no credentials"):
             convert([corpus.root], target, options(p3dx))
-        if _cli_takes_urls():
-            one_line_error(studkit_cli("convert", corpus.root, "-o", target), "no credentials")
+        assert_one_line_error(studkit_cli("convert", corpus.root, "-o", target), "no credentials")
     s3fs.S3FileSystem.clear_instance_cache()
     assert keys(s3_endpoint, "new") == []
 
 
 def test_missing_bucket(corpus: Corpus, p3dx: Profile, s3_endpoint: S3Endpoint) -> None:
     url = "s3://no-such-bucket-here/stud/1.0.0"
-    one_line_error(studkit_cli("info", url), url, "no such bucket")
+    assert_one_line_error(studkit_cli("info", url), url, "no such bucket")
     with pytest.raises(StorageError, match="no such bucket"):
         convert([corpus.root], url, options(p3dx))
 
@@ -647,13 +616,13 @@ def test_hub_tampered_shard(hub_env: FakeHub, grouped: ConvertResult) -> None:
 
 def test_hub_missing_dataset(hub_env: FakeHub) -> None:
     url = "hf://datasets/ns/absent@v1.0.0"
-    one_line_error(studkit_cli("info", url), f"no studkit dataset at {url}")
+    assert_one_line_error(studkit_cli("info", url), f"no studkit dataset at {url}")
 
 
 def test_hub_unreachable(hub_env: FakeHub, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("HF_ENDPOINT", "http://127.0.0.1:9")
     url = "hf://datasets/ns/stream@v1.0.0"
-    one_line_error(
+    assert_one_line_error(
         studkit_cli("info", url), url, "cannot reach the storage endpoint", "HF_ENDPOINT"
     )
 

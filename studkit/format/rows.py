@@ -21,6 +21,7 @@ from studkit.constants import SPLITS
 from studkit.errors import DatasetFormatError
 from studkit.format.layout import Layout
 from studkit.format.metadata import read_metadata
+from studkit.format.shardfile import numpy_values
 
 I8 = npt.NDArray[np.int8]
 I64 = npt.NDArray[np.int64]
@@ -52,16 +53,6 @@ class DatasetRows:
         return int(self.meta["fields"]["ranges"]["shape"][1])
 
 
-def _values(table: pa.Table, name: str, depth: int, path: Path) -> npt.NDArray[Any]:
-    arr = table.column(name).combine_chunks()
-    for _ in range(depth):
-        arr = arr.flatten()
-    if arr.null_count:
-        msg = f"{path}: column {name!r} has null values; the shard is damaged"
-        raise DatasetFormatError(msg)
-    return np.asarray(arr.to_numpy(zero_copy_only=False))
-
-
 def _read_shard(path: Path, names: Sequence[str], length: int, n: int) -> dict[str, Any]:
     if not path.is_file():
         msg = f"{path}: shard listed in dataset.json is missing"
@@ -74,12 +65,12 @@ def _read_shard(path: Path, names: Sequence[str], length: int, n: int) -> dict[s
     rows = table.num_rows
     out: dict[str, Any] = {
         "recording": np.asarray(table.column("recording").to_pylist(), dtype=np.str_),
-        "end": _values(table, "end", 0, path).astype(np.int64),
-        "segment": _values(table, "segment", 0, path).astype(np.int64),
+        "end": numpy_values(table.column("end"), 0, str(path), "end").astype(np.int64),
+        "segment": numpy_values(table.column("segment"), 0, str(path), "segment").astype(np.int64),
     }
     for name in names:
         shape = (rows, length, n) if name == "ranges" else (rows, length)
-        values = _values(table, name, 2 if name == "ranges" else 1, path)
+        values = numpy_values(table.column(name), 2 if name == "ranges" else 1, str(path), name)
         if values.size != int(np.prod(shape)):
             msg = f"{path}: column {name!r} does not hold {shape[1:]} values per row"
             raise DatasetFormatError(msg)
