@@ -123,9 +123,9 @@ def publish_remote(stage: Path, target: Location, *, replace: bool) -> None:
     try:
         with storage_errors(target.url):
             fs.put([str(files[r]) for r in body], [staging.child(r).path for r in body])
-            touched = True
             if DATASET_JSON in old:
                 fs.rm_file(target.child(DATASET_JSON).path)
+            touched = True  # from here on the target no longer holds its old version whole
             fs.copy([staging.child(r).path for r in body], [target.child(r).path for r in body])
             stale = sorted(set(old) - set(files))
             if stale:

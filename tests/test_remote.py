@@ -400,6 +400,36 @@ def test_failure_while_publishing_leaves_no_dataset(
         studkit.load(url)
 
 
+def test_failure_before_the_target_is_touched_keeps_the_old_version(
+    corpus: Corpus, p3dx: Profile, s3_endpoint: S3Endpoint
+) -> None:
+    """--overwrite that fails while removing the old dataset.json (the first change to the
+    target) leaves the old version whole: same objects, same bytes, still loads."""
+    import s3fs
+
+    url = f"s3://{s3_endpoint.bucket}/stud/1.0.0"
+    convert([corpus.root], url, options(p3dx))
+    before = remote_files(s3_endpoint, "stud/1.0.0")
+
+    async def broken_rm_file(*args: Any, **kwargs: Any) -> None:
+        raise OSError("injected failure removing the old dataset.json")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(s3fs.S3FileSystem, "_rm_file", broken_rm_file)
+        s3fs.S3FileSystem.clear_instance_cache()  # sync methods are bound when an fs is made
+        with pytest.raises(DatasetWriteError, match="injected failure"):
+            convert([corpus.root], url, options(p3dx, overwrite=True))
+    s3fs.S3FileSystem.clear_instance_cache()
+    assert remote_files(s3_endpoint, "stud/1.0.0") == before
+    assert not [k for k in keys(s3_endpoint) if ".partial-" in k]
+    assert len(studkit.load(url, view="1d")) == before_rows(before)
+
+
+def before_rows(files: dict[str, bytes]) -> int:
+    meta = json.loads(files["dataset.json"])
+    return int(meta["splits"]["train"]["rows"])
+
+
 def test_killed_conversion_publishes_nothing(
     corpus: Corpus, s3_endpoint: S3Endpoint, tmp_path: Path
 ) -> None:
