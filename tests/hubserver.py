@@ -18,6 +18,8 @@ import hashlib
 import importlib
 import json
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
@@ -447,3 +449,14 @@ def start(tokens: set[str]) -> tuple[Server, FakeHub]:
     server = Server(hub)
     threading.Thread(target=server.serve_forever, daemon=True).start()
     return server, hub
+
+
+@contextmanager
+def running(tokens: set[str]) -> Iterator[FakeHub]:
+    """A FakeHub served (as :func:`start` does) for the length of the block."""
+    server, hub = start(tokens)
+    try:
+        yield hub
+    finally:
+        server.shutdown()
+        server.server_close()

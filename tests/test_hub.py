@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner, Result
 from dsbuild import build_dataset, read_meta, shards, write_recordings
-from hubserver import FakeHub, Server, start
+from hubserver import FakeHub, running
 
 from studkit import load
 from studkit.cli import cli
@@ -32,11 +32,8 @@ TOKEN = "hf_test_write_token"
 
 @pytest.fixture(scope="module")
 def hub() -> Iterator[FakeHub]:
-    server: Server
-    server, state = start({TOKEN})
-    yield state
-    server.shutdown()
-    server.server_close()
+    with running({TOKEN}) as state:
+        yield state
 
 
 @pytest.fixture(scope="module")

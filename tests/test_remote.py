@@ -32,7 +32,7 @@ import pytest
 from click.testing import CliRunner, Result
 from dsbuild import newest_1d
 from groundtruth import CORPUS_BLOCK_SIZE, Corpus
-from hubserver import FakeHub, Server, start
+from hubserver import FakeHub, running
 from legacy import assert_one_line_error
 from s3server import S3Endpoint
 
@@ -575,11 +575,8 @@ def test_missing_bucket(corpus: Corpus, p3dx: Profile, s3_endpoint: S3Endpoint) 
 
 @pytest.fixture(scope="module")
 def hub() -> Iterator[FakeHub]:
-    server: Server
-    server, state = start({TOKEN})
-    yield state
-    server.shutdown()
-    server.server_close()
+    with running({TOKEN}) as state:
+        yield state
 
 
 @pytest.fixture
