@@ -185,8 +185,9 @@ def command(
     skip_bad: bool,
     release_notes: str,
 ) -> None:
-    """Convert recordings (ROS bags, legacy STUD CSV, UCI Wall-Following files; files or
-    folders, searched recursively) into a dataset."""
+    """Convert recordings (ROS bags, simulator logs, legacy STUD CSV, UCI Wall-Following files;
+    files or folders, searched recursively, local or fsspec URLs like s3://bucket/bags/) into a
+    dataset."""
     sources = [_path_or_url(i) for i in inputs]
     chosen = profile_name or _auto_profile(sources)
     options = ConvertOptions(
