@@ -466,6 +466,23 @@ def test_killed_conversion_publishes_nothing(
     assert studkit_cli("validate", url).exit_code == 0
 
 
+def test_inspect_and_validate_a_recording_behind_a_url(
+    corpus: Corpus, s3_endpoint: S3Endpoint
+) -> None:
+    """`inspect URL` and `validate URL` of one bag on S3 say what they say of the local copy,
+    but for the file name."""
+    local = next(p for p in sorted(corpus.root.rglob("*.bag")) if p.is_file())
+    url = f"s3://{s3_endpoint.bucket}/bags/{local.name}"
+    s3_endpoint.fs().put_file(str(local), url.removeprefix("s3://"))
+    for command in ("inspect", "validate"):
+        mine, theirs = studkit_cli(command, local, "--json"), studkit_cli(command, url, "--json")
+        assert (mine.exit_code, theirs.exit_code) == (0, 0), (mine.output, theirs.output)
+        (want,), (got,) = json.loads(mine.stdout), json.loads(theirs.stdout)
+        assert got.pop("file") == url
+        want.pop("file")
+        assert got == want
+
+
 # --------------------------------------------------------------------------- bad input
 
 

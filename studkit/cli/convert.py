@@ -7,12 +7,10 @@ of a URL, so they are taken as strings and every non-URL becomes a Path.
 from __future__ import annotations
 
 import sys
-from contextlib import ExitStack
-from pathlib import Path
 
 import click
 
-from studkit.cli.options import auto_profile_options, resolve_profile
+from studkit.cli.options import auto_profile, auto_profile_options, path_or_url, resolve_profile
 from studkit.convert import ConvertOptions, convert
 from studkit.errors import UsageError
 from studkit.executors import EXECUTORS
@@ -21,11 +19,7 @@ from studkit.instances import DEFAULT_LENGTH
 from studkit.recording import SampleOptions
 from studkit.samples import SyncMethod
 from studkit.sources.base import TimeSource
-from studkit.sources.discover import RecordingInput, discover
-from studkit.sources.fetch import local_copy
-from studkit.sources.registry import PROFILE_CHOOSERS, default_profile
 from studkit.splits import DEFAULT_BLOCK, SplitMethod, SplitSettings
-from studkit.store import is_url
 
 
 def _ratios(text: str) -> tuple[float, float, float]:
@@ -38,23 +32,6 @@ def _ratios(text: str) -> tuple[float, float, float]:
         msg = f"--ratios {text!r}: expected three numbers (train, validation, test)"
         raise UsageError(msg)
     return parts[0], parts[1], parts[2]
-
-
-def _path_or_url(text: str) -> Path | str:
-    """A URL unchanged, anything else as a local Path."""
-    return text if is_url(text) else Path(text)
-
-
-def _auto_profile(inputs: list[Path | str]) -> str:
-    """The profile the inputs need. Only UCI files and simulator logs are looked into (their
-    column count, their header); one of those behind a URL is fetched for that."""
-    recordings = discover(inputs)
-    with ExitStack() as stack:
-        readable: list[RecordingInput] = [
-            stack.enter_context(local_copy(r)) if r.reader in PROFILE_CHOOSERS else r
-            for r in recordings
-        ]
-        return default_profile(readable)
 
 
 @click.command("convert")
@@ -188,8 +165,8 @@ def command(
     """Convert recordings (ROS bags, simulator logs, legacy STUD CSV, UCI Wall-Following files;
     files or folders, searched recursively, local or fsspec URLs like s3://bucket/bags/) into a
     dataset."""
-    sources = [_path_or_url(i) for i in inputs]
-    chosen = profile_name or _auto_profile(sources)
+    sources = [path_or_url(i) for i in inputs]
+    chosen = profile_name or auto_profile(sources)
     options = ConvertOptions(
         profile=resolve_profile(chosen, sonar_topic, cmd_topic),
         name=name,
@@ -219,7 +196,7 @@ def command(
         release_notes=release_notes,
         progress=sys.stderr.isatty(),
     )
-    target = None if output is None else _path_or_url(output)
+    target = None if output is None else path_or_url(output)
     result = convert(sources, target, options)
     c = result.meta["counts"]
     per = ", ".join(f"{k} {v}" for k, v in c["instances_per_split"].items())

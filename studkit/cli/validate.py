@@ -11,16 +11,17 @@ module sorts the arguments and prints the results.
 from __future__ import annotations
 
 import json
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import click
 
-from studkit.cli.options import auto_profile_options, resolve_profile
+from studkit.cli.options import auto_profile, auto_profile_options, resolve_profile
 from studkit.errors import UsageError
 from studkit.format.layout import DATASET_JSON
 from studkit.recording import SampleOptions
 from studkit.samples import SyncMethod
 from studkit.sources.base import TimeSource
+from studkit.sources.discover import READER_BY_SUFFIX
 from studkit.store import Location, is_url, shown
 
 
@@ -40,17 +41,15 @@ def _validate_dir(root: Path | Location, as_json: bool) -> int:
 
 
 def _validate_recordings(
-    inputs: list[Path],
+    inputs: list[Path | str],
     options: SampleOptions,
     profile_args: tuple[str | None, str | None, str | None],
     as_json: bool,
 ) -> int:
-    from studkit.sources.discover import discover
-    from studkit.sources.registry import default_profile
     from studkit.validate.recordings import validate_recordings
 
     name, sonar_topic, cmd_topic = profile_args
-    chosen = name or default_profile(discover(list(inputs)))  # as `convert` chooses
+    chosen = name or auto_profile(inputs)  # as `convert` chooses
     entries = validate_recordings(inputs, resolve_profile(chosen, sonar_topic, cmd_topic), options)
     code = 0 if all(e["instances"] > 0 for e in entries) else 1
     if as_json:
@@ -94,9 +93,11 @@ def command(
     from studkit.resolve import resolve_source
 
     datasets: list[Path | Location] = []
-    paths: list[Path] = []
+    paths: list[Path | str] = []
     for item in inputs:
-        if is_url(item):
+        if is_url(item) and PurePosixPath(item).suffix in READER_BY_SUFFIX:
+            paths.append(item)  # one recording behind a URL (s3://bucket/bags/r1.bag)
+        elif is_url(item):
             datasets.append(resolve_source(item))
         elif (Path(item) / DATASET_JSON).is_file():
             datasets.append(Path(item))
