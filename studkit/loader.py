@@ -233,6 +233,7 @@ class StudDataset:
         world_size: int | None = None,
         buffer: int | None = None,
         even: str | None = None,
+        batch_size: int | None = None,
     ) -> Any:
         """This split as a torch Dataset of (x, y) tensors (torch imported lazily).
 
@@ -242,7 +243,9 @@ class StudDataset:
         per epoch; `shuffle` (default True) shuffles shards and rows seeded by `seed` (default 0)
         and the epoch, and mixes within `buffer` instances (default 4096); `rank` / `world_size`
         default to torch.distributed's; `even="drop"` / `"pad"` gives every rank the same count
-        (for DistributedDataParallel). Call its `set_epoch(epoch)` before each epoch.
+        (for DistributedDataParallel); `batch_size` makes it yield whole (x, y) batches (use
+        `DataLoader(..., batch_size=None)`): one gather per batch instead of a collate of
+        single items. Call its `set_epoch(epoch)` before each epoch.
         """
         return torch_dataset(
             self,
@@ -252,6 +255,7 @@ class StudDataset:
             world_size=world_size,
             buffer=buffer,
             even=even,
+            batch_size=batch_size,
         )
 
     def to_ray(self) -> Any:

@@ -238,6 +238,7 @@ def iterable_class() -> type:
             world_size: int | None = None,
             buffer: int | None = None,
             even: str | None = None,
+            batch_size: int | None = None,
         ) -> None:
             if (rank is None) != (world_size is None):
                 msg = "give both rank and world_size, or neither (torch.distributed's then)"
@@ -250,6 +251,8 @@ def iterable_class() -> type:
             _check_even(even)
             if buffer is not None:
                 _check("buffer", buffer, 1)
+            if batch_size is not None:
+                _check("batch_size", batch_size, 1)
             self.source = source
             self.shuffle = shuffle
             self.seed = seed
@@ -257,6 +260,9 @@ def iterable_class() -> type:
             self.world_size = world_size
             self.buffer = DEFAULT_BUFFER if buffer is None else buffer
             self.even = even
+            self.batch_size = batch_size
+            """None: yield (x, y) items; else (x, y) batches of this many (fewer at the end of
+            each reader's share)."""
             self._epoch = _SharedEpoch()
             self._sizes = np.diff(source._shardset.offsets).tolist()
 
@@ -301,10 +307,11 @@ def iterable_class() -> type:
 
         def __len__(self) -> int:
             """Instances this rank reads this epoch, all its workers together: exact whatever
-            the DataLoader's `num_workers`, since the plan cuts ranks before workers."""
-            return rank_length(
-                self._sizes, rank=self.rank, world_size=self.world_size, even=self.even
-            )
+            the DataLoader's `num_workers`, since the plan cuts ranks before workers. With
+            `batch_size`: batches, ceil(instances / batch_size) — exact with at most one
+            worker; each further worker can add one short batch at the end of its share."""
+            n = rank_length(self._sizes, rank=self.rank, world_size=self.world_size, even=self.even)
+            return n if self.batch_size is None else -(-n // self.batch_size)
 
         def __iter__(self) -> Iterator[tuple[Any, Any]]:
             """This reader's instances; the epoch is read now, when the iterator is made."""
@@ -322,8 +329,9 @@ def iterable_class() -> type:
             units = dict(plan)
             offsets = shards.offsets
             ready: set[int] = set()
-            for a in range(0, idx.size, _CHUNK):
-                chunk = idx[a : a + _CHUNK]
+            step = self.batch_size or _CHUNK
+            for a in range(0, idx.size, step):
+                chunk = idx[a : a + step]
                 which = np.searchsorted(offsets, chunk, side="right") - 1
                 for s in np.unique(which).tolist():
                     if s not in ready:
@@ -334,6 +342,9 @@ def iterable_class() -> type:
                 xs = src.spec.transform_tail(ranges[chunk])
                 ys = np.ascontiguousarray(labels[chunk])
                 tx, ty = torch.from_numpy(xs), torch.from_numpy(ys)
+                if self.batch_size is not None:
+                    yield tx, ty
+                    continue
                 for j in range(len(xs)):
                     yield tx[j], ty[j]
 

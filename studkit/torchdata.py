@@ -64,6 +64,7 @@ def torch_dataset(
     world_size: int | None = None,
     buffer: int | None = None,
     even: str | None = None,
+    batch_size: int | None = None,
 ) -> Any:
     """:meth:`StudDataset.torch <studkit.loader.StudDataset.torch>`: map-style with no
     arguments, else :mod:`studkit.parallel`'s IterableDataset (`shuffle` default True, `seed` 0).
@@ -73,7 +74,7 @@ def torch_dataset(
     except ImportError as err:
         msg = f"StudDataset.torch() needs PyTorch, which is not installed: {TORCH_HINT}"
         raise MissingDependencyError(msg) from err
-    asked = (shuffle, seed, rank, world_size, buffer, even)
+    asked = (shuffle, seed, rank, world_size, buffer, even, batch_size)
     if all(v is None for v in asked):
         return torch_class()(source)
     from studkit.parallel import iterable_class
@@ -86,6 +87,7 @@ def torch_dataset(
         world_size=world_size,
         buffer=buffer,
         even=even,
+        batch_size=batch_size,
     )
 
 

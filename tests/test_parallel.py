@@ -380,3 +380,42 @@ def test_one_shard_across_ranks(tmp_path: Path) -> None:
         assert groups is not None and not fresh._shardset.shards[0].loaded
         touched = np.unique((np.asarray(g) - first) // 64)
         assert np.flatnonzero(groups).tolist() == touched.tolist()  # only its own row groups
+
+
+@pytest.mark.parametrize("num_workers", [0, 2])
+def test_batches_are_the_items_grouped(sharded: Truth, num_workers: int) -> None:
+    """batch_size=B yields (x, y) batches of B (fewer only at the end of a reader's share)
+    holding exactly the instances the item mode yields for the same seed and epoch (in the same
+    order with one reader); over two ranks every instance once."""
+    torch = pytest.importorskip("torch")
+    ds = load(sharded.root, view="1d")
+    seen: list[int] = []
+    for rank in range(2):
+        kw: dict[str, Any] = {"seed": 5, "rank": rank, "world_size": 2, "buffer": 40}
+        item_g, item_x, item_y = _read(ds.torch(**kw), torch, num_workers)
+        tds = ds.torch(batch_size=32, **kw)
+        loader = torch.utils.data.DataLoader(tds, batch_size=None, num_workers=num_workers)
+        xs, ys = [], []
+        for xb, yb in loader:
+            assert xb.shape[1:] == (12 * 16,) and yb.dim() == 1
+            xs.append(xb.numpy().copy())
+            ys.append(yb.numpy().copy())
+            del xb, yb  # let go of the workers' shared memory at once, not at exit
+        del loader
+        torch.multiprocessing.reductions.shared_cache.free_dead_references()
+        sizes = [len(x) for x in xs]
+        readers = max(1, num_workers)
+        assert sum(k != 32 for k in sizes) <= readers  # one short batch per reader at most
+        assert len(tds) <= len(sizes) <= len(tds) + readers - 1
+        x = np.concatenate(xs)
+        g = (x[:, 0] // 10000).astype(np.int64).tolist()  # ranges encode the instance number
+        if num_workers == 0:
+            assert g == item_g
+            np.testing.assert_array_equal(x, item_x)
+            np.testing.assert_array_equal(np.concatenate(ys), item_y)
+        else:  # the workers' batches interleave differently from their items
+            assert sorted(g) == sorted(item_g)
+        seen.extend(g)
+    assert sorted(seen) == sorted(sharded.g["train"].tolist())
+    with pytest.raises(UsageError, match="batch_size"):
+        ds.torch(batch_size=0)
