@@ -39,7 +39,7 @@ from studkit.constants import SPLITS
 from studkit.diff import check_replacement
 from studkit.errors import OutputExistsError, StorageError, VersionConflictError
 from studkit.format.layout import DATASET_JSON
-from studkit.store import Location, describe, storage_errors
+from studkit.store import Location, storage_errors
 
 __all__ = ["check_remote_replacement", "check_target", "publish_remote", "staging_prefix"]
 
@@ -59,11 +59,8 @@ def _listing(target: Location) -> dict[str, int]:
     """{relative path: bytes} under the target as the store holds it now."""
     target.forget()
     try:
-        return target.sizes()
-    except FileNotFoundError as err:
-        line = describe(err, target.url)  # a missing bucket is reported as a missing file
-        if line is not None:
-            raise StorageError(line) from err
+        return target.sizes()  # a missing bucket is a StorageError from storage_errors
+    except FileNotFoundError:
         return {}
 
 

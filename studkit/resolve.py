@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from studkit.constants import studkit_home
-from studkit.errors import DatasetNotFoundError, StorageError, UsageError
+from studkit.errors import DatasetNotFoundError, UsageError
 from studkit.format.layout import DATASET_JSON
-from studkit.store import Location, describe, is_url, locate
+from studkit.store import Location, is_url, locate
 
 __all__ = ["HUB_DATASETS_PREFIX", "HUB_PREFIX", "Source", "resolve_dataset", "resolve_source"]
 
@@ -151,11 +151,8 @@ def _at(where: Location) -> Path | Location:
     if where.child(DATASET_JSON).is_file():
         return where
     try:
-        others = len(where.files())
-    except FileNotFoundError as err:
-        line = describe(err, where.url)  # a missing bucket is reported as a missing file
-        if line is not None:
-            raise StorageError(line) from err
+        others = len(where.files())  # a missing bucket is a StorageError from storage_errors
+    except FileNotFoundError:
         others = 0
     held = f" (it holds {others} other objects)" if others else ""
     msg = f"no studkit dataset at {where.url}: it has no {DATASET_JSON}{held}"
