@@ -5,7 +5,7 @@ columns) and each batch is turned into the view by the same :meth:`ViewSpec.tran
 loader uses: the newest `spec.samples` rows of `ranges`, and the newest value of each label
 column. Order is preserved (on this dataset's own context, not Ray's global one), so row `i` is
 `ds[i]`. A dataset behind a URL (`ds.path` a :class:`studkit.store.Location`) is read through
-its fsspec filesystem (as a pyarrow filesystem), a file:// one straight from the disk. Ray is
+its fsspec filesystem (as a pyarrow filesystem). Ray is
 the `ray` extra, imported only here.
 """
 
@@ -19,6 +19,7 @@ import numpy.typing as npt
 import pyarrow as pa
 
 from studkit.errors import MissingDependencyError
+from studkit.executors import RAY_HINT
 from studkit.format.shardfile import numpy_values
 from studkit.store import Location
 from studkit.views import ViewSpec
@@ -29,7 +30,6 @@ if TYPE_CHECKING:
 
 __all__ = ["to_ray"]
 
-RAY_HINT = "pip install 'studkit[ray]'"
 BATCH_ROWS = 256
 """Instances per view batch in the Ray tasks: 40 MB of 3-D x at (66, 200). Left to Ray, a batch
 was a whole shard (2.8 GB of 3-D x for 18,000 instances), 2.4x slower to stream."""
@@ -69,13 +69,11 @@ def _view_batch(
 
 
 def _shard_paths(ds: StudDataset) -> tuple[list[str], Any]:
-    """The split's shard paths and the pyarrow filesystem to read them with (None: local)."""
+    """The split's shard paths and the pyarrow filesystem to read them with (None: local; a
+    file:// dataset is a local Path by the time it is loaded)."""
     rels = [str(s["path"]) for s in ds.info["splits"][ds.split]["shards"]]
     root: Path | Location = ds.path
     if isinstance(root, Location):
-        local = root.local_path
-        if local is not None:
-            return [str(local / r) for r in rels], None
         import pyarrow.fs as pafs
 
         base = root.path.rstrip("/")
