@@ -5,8 +5,7 @@ columns) and each batch is turned into the view by the same :meth:`ViewSpec.tran
 loader uses: the newest `spec.samples` rows of `ranges`, and the newest value of each label
 column. Order is preserved (on this dataset's own context, not Ray's global one), so row `i` is
 `ds[i]`. A dataset behind a URL (`ds.path` a :class:`studkit.store.Location`) is read through
-its fsspec filesystem (as a pyarrow filesystem). Ray is
-the `ray` extra, imported only here.
+its fsspec filesystem (as a pyarrow filesystem). Ray is the `ray` extra, imported only here.
 """
 
 from __future__ import annotations
