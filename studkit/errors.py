@@ -6,6 +6,13 @@ Each error also subclasses the builtin it resembles, so callers may catch either
 from __future__ import annotations
 
 
+def first_line(err: BaseException) -> str:
+    """The first non-blank line of an exception's text (its class name if it has none): what a
+    one-line error quotes of a library's multi-line message."""
+    lines = [ln.strip() for ln in str(err).strip().splitlines() if ln.strip()]
+    return lines[0] if lines else type(err).__name__
+
+
 class StudkitError(Exception):
     """Root of every error studkit raises on purpose."""
 

@@ -28,7 +28,13 @@ from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from studkit.errors import ExecutorError, MissingDependencyError, StudkitError, UsageError
+from studkit.errors import (
+    ExecutorError,
+    MissingDependencyError,
+    StudkitError,
+    UsageError,
+    first_line,
+)
 
 __all__ = [
     "DEFAULT_MAX_RETRIES",
@@ -121,11 +127,6 @@ def import_ray() -> Any:
         msg = f"--executor ray needs Ray, which is not installed: {RAY_HINT}"
         raise MissingDependencyError(msg) from err
     return ray
-
-
-def _first_line(err: BaseException) -> str:
-    lines = [ln.strip() for ln in str(err).strip().splitlines() if ln.strip()]
-    return lines[0] if lines else type(err).__name__
 
 
 def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_S, *, via: str = "") -> None:
@@ -221,7 +222,7 @@ def ray_session(executor: Executor) -> Iterator[Any]:
             ray.init(address=address, **quiet)
     except Exception as err:
         where = address or "a local Ray"
-        msg = f"cannot start or join {where} ({_first_line(err)}); {_START_HINT}"
+        msg = f"cannot start or join {where} ({first_line(err)}); {_START_HINT}"
         raise ExecutorError(msg) from err
     try:
         yield ray
@@ -266,6 +267,6 @@ def _gather(ray: Any, ref: Any, tries: int) -> Any:
             raise cause from None  # one line, as when run locally
         if isinstance(cause, BaseException):
             raise cause from err  # a bug: the chain keeps the worker's traceback
-        return TaskFailure(1, _first_line(err))
+        return TaskFailure(1, first_line(err))
     except ray.exceptions.RayError as err:
-        return TaskFailure(tries, f"{type(err).__name__}: {_first_line(err)}")
+        return TaskFailure(tries, f"{type(err).__name__}: {first_line(err)}")

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from studkit.errors import MissingDependencyError, StorageError, StudkitError
+from studkit.errors import MissingDependencyError, StorageError, StudkitError, first_line
 
 __all__ = ["Location", "is_url", "locate", "shown", "storage_errors"]
 
@@ -230,21 +230,16 @@ def describe(err: BaseException, url: str) -> str | None:
             "AWS_SECRET_ACCESS_KEY (or AWS_PROFILE) and try again"
         )
     if names & _REFUSED or any(code in text for code in _REFUSED):
-        return f"{url}: the object store refused the credentials ({_first_line(err)})"
+        return f"{url}: the object store refused the credentials ({first_line(err)})"
     if names & _UNREACHABLE or "Could not connect" in text:
         hint = "HF_ENDPOINT" if scheme(url) == "hf" else "AWS_ENDPOINT_URL for S3-compatible stores"
         return (
-            f"{url}: cannot reach the storage endpoint ({_first_line(err)}); check the address "
+            f"{url}: cannot reach the storage endpoint ({first_line(err)}); check the address "
             f"({hint}) and that it is running"
         )
     if names & _NO_BUCKET or "NoSuchBucket" in text:
         return f"{url}: no such bucket; create it or check the URL"
     return None
-
-
-def _first_line(err: BaseException) -> str:
-    text = str(err).strip().splitlines()
-    return text[0] if text else type(err).__name__
 
 
 @contextmanager

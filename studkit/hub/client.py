@@ -9,7 +9,7 @@ from contextlib import contextmanager
 from typing import Any
 
 from studkit.constants import hub_endpoint
-from studkit.errors import HubError, MissingDependencyError, PublishError, StudkitError
+from studkit.errors import HubError, MissingDependencyError, PublishError, StudkitError, first_line
 
 REPO_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,95}/[A-Za-z0-9][A-Za-z0-9._-]{0,95}$")
 HUB_HINT = "pip install 'huggingface-hub>=2.7' (or studkit's 'hub' extra)"
@@ -63,8 +63,7 @@ def hub_errors(repo_id: str, endpoint: str, revision: str | None = None) -> Iter
         elif code == 403:
             msg = f"{endpoint}: the token may not write to {repo_id} (403)"
         else:
-            first = str(err).splitlines()[0] if str(err) else type(err).__name__
-            msg = f"{repo_id}: the Hub answered {code}: {first}"
+            msg = f"{repo_id}: the Hub answered {code}: {first_line(err)}"
         raise HubError(msg) from err
     except errors.OfflineModeIsEnabled as err:
         msg = f"{repo_id}: HF_HUB_OFFLINE is set, so it cannot be downloaded; unset it"
