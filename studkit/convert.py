@@ -327,17 +327,11 @@ def write_dataset(
     return meta
 
 
-def _exists(target: Path) -> OutputExistsError:
-    return OutputExistsError(
-        f"{target}: dataset exists; pass --overwrite to replace it or choose another --version"
-    )
-
-
 def publish_dir(stage: Path, target: Path, *, overwrite: bool) -> None:
     """Rename a finished staging folder onto the target, replacing it only with overwrite."""
     if target.exists():
         if not overwrite:
-            raise _exists(target)
+            raise OutputExistsError.at(str(target))
         trash = target.parent / f".{target.name}.old-{uuid.uuid4().hex[:8]}"
         target.rename(trash)
         stage.rename(target)
@@ -404,10 +398,7 @@ def convert(
     target = _local_target(output, options)
     replace = options.overwrite or options.refresh
     if target.exists() and not replace:
-        msg = (
-            f"{target}: dataset exists; pass --overwrite to replace it or choose another --version"
-        )
-        raise OutputExistsError(msg)
+        raise OutputExistsError.at(str(target))
     recordings = discover(list(inputs))
     results, skipped = convert_all(recordings, options)
 

@@ -63,6 +63,13 @@ class OutputExistsError(StudkitError, FileExistsError):
 
     exit_code = 2
 
+    @classmethod
+    def at(cls, where: str) -> OutputExistsError:
+        """The error for a dataset already at `where` (a folder or a URL)."""
+        return cls(
+            f"{where}: dataset exists; pass --overwrite to replace it or choose another --version"
+        )
+
 
 class MissingDependencyError(StudkitError, ImportError):
     """An optional dependency (an extra) is needed and not installed."""

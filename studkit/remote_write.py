@@ -70,11 +70,7 @@ def check_target(target: Location, *, replace: bool) -> dict[str, int]:
     files = _listing(target)
     if DATASET_JSON in files:
         if not replace:
-            msg = (
-                f"{target.url}: dataset exists; pass --overwrite to replace it or choose "
-                "another --version"
-            )
-            raise OutputExistsError(msg)
+            raise OutputExistsError.at(target.url)
     elif files and all(_LAYOUT.fullmatch(rel) for rel in files):
         if not replace:
             msg = (
