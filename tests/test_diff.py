@@ -146,8 +146,8 @@ def _options(block: int, version: str = "1.0.0") -> ConvertOptions:
 def test_refresh_with_other_data_is_refused(bags: Path, tmp_path: Path) -> None:
     out = tmp_path / "ds"
     convert([bags], out, _options(30))
-    before = (out / "checksums.sha256").read_bytes()
     convert([bags], out, _options(30))  # same data: refreshing is fine
+    before = (out / "checksums.sha256").read_bytes()  # after it: its `created` may differ
     with pytest.raises(VersionConflictError, match=r"new --version \(a major bump\)"):
         convert([bags], out, _options(40))
     assert (out / "checksums.sha256").read_bytes() == before
